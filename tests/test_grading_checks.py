@@ -331,3 +331,44 @@ def test_a_suites_fingerprint_follows_its_checks_not_their_addresses(tmp_path):
 
     assert write([1.0, 2.0]) == write([1.0, 2.0])
     assert write([1.0, 2.0]) != write([1.0, 2.5])
+
+
+@pytest.mark.parametrize("body, words", [
+    ("DEMO_CELLS = 'plot'", "DEMO_CELLS must be a list"),
+    ("DEMO_CELLS = ['(']", "not a regular expression"),
+])
+def test_broken_suite_options_say_what_is_wrong(tmp_path, body, words):
+    from rx150lab.grading import SuiteError, load_suite
+
+    (tmp_path / "lab91").mkdir()
+    (tmp_path / "lab91" / "checks.py").write_text(
+        "from rx150lab.check import Check, close\n"
+        f"CHECKS = [Check('c', 'f', verify=close(1.0))]\n{body}\n")
+    with pytest.raises(SuiteError, match=words):
+        load_suite("91", tmp_path)
+
+
+@linux
+def test_replies_on_the_graders_buses_may_be_late(tmp_path):
+    # the grader's simulated bus answers from another process: on a loaded machine a reply
+    # may come after the SDK's 34 ms, so its ports in the sandbox wait at least 250 ms
+    (tmp_path / "checks" / "lab90").mkdir(parents=True)
+    (tmp_path / "checks" / "lab90" / "checks.py").write_text(
+        "from rx150lab.grading import SimBusWorld, TaskCheck\n"
+        "CHECKS = [TaskCheck('t', 'timeouts', world=SimBusWorld, timeout_s=20,\n"
+        "                    verify=lambda o: None if o['returned'] == [250.0, 34.0] else\n"
+        "                    str(o['returned']))]\n")
+    body = '''import dynamixel_sdk as sdk
+def timeouts(device):
+    found = []
+    for name in (device, "/dev/null"):
+        port = sdk.PortHandler(name)
+        port.setPacketTimeout(0)
+        port.isPacketTimeout()
+        found.append(round(port.packet_timeout, 3))
+    return found'''
+    nb = tmp_path / "sub.ipynb"
+    nbformat.write(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(body)]), nb)
+    batch = grade_batch("90", [nb], tmp_path / "out", checks_dir=tmp_path / "checks",
+                        progress=False)
+    assert batch.results[0].results[0].passed, batch.results[0].results[0].message
