@@ -11,8 +11,12 @@ For lab NN the suite is, in this order:
    - ``CHECKS``: a list of ``rx150lab.check.Check`` (usually visibility "hidden" or
      "after_due_date", seeded random inputs, edge cases), and optionally ``TaskCheck``s
      (``rx150lab.grading.tasks``) judged on a simulator the grader owns;
-   - optionally ``PUBLIC_POINTS = {"check name": points}`` to reweigh public checks, and
-     ``INCLUDE_PUBLIC = False`` to leave them out.
+   - optionally ``PUBLIC_POINTS = {"check name": points}`` to reweigh public checks,
+     ``INCLUDE_PUBLIC = False`` to leave them out, ``REAL_TIME = True`` to grade on the
+     real clock (by default a submission's sleeps take no time: ``fasttime``), and
+     ``DEMO_CELLS = [regex, ...]``: cells that only demonstrate (an expensive plot or
+     symbolic derivation) and need not run while grading (``notebook.demo_cells`` says which
+     of them may safely be left out: never one that defines a function or feeds one).
 
 Check names must be unique within a suite: they are the rows of the feedback and of
 Gradescope's test list.
@@ -21,13 +25,17 @@ Gradescope's test list.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import importlib
 import importlib.util
 import re
 import sys
+import types
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from ..check import Check
 from .tasks import TaskCheck
@@ -45,6 +53,8 @@ class Suite:
     checks: tuple                 # Check and TaskCheck, in grading order
     source: str                   # where the instructor's checks came from (or "")
     fingerprint: str              # changes when any check's definition changes
+    real_time: bool = False       # True: the submission's sleeps take real time
+    demo_cells: tuple = ()        # regexes of cells left out while grading (DEMO_CELLS)
 
     @property
     def max_score(self) -> float:
@@ -84,21 +94,63 @@ def _load_file(path: Path, lab: str):
     return module
 
 
+def _digest(h, obj, depth: int = 0, seen: set | None = None) -> None:
+    """Feed ``obj`` into ``h`` by what it is, not where it lives: functions by their code,
+    constants and closures, partials by their parts, arrays by their bytes (a ``repr`` with a
+    memory address would change the fingerprint on every load)."""
+    seen = set() if seen is None else seen
+    if depth > 12 or id(obj) in seen:
+        return
+    if obj is None or isinstance(obj, (bool, int, float, complex, str, bytes)):
+        h.update(repr(obj).encode())
+        return
+    seen.add(id(obj))
+    if isinstance(obj, np.ndarray):
+        h.update(f"{obj.dtype}{obj.shape}".encode() + np.ascontiguousarray(obj).tobytes())
+    elif isinstance(obj, types.CodeType):
+        h.update(obj.co_code + repr(obj.co_names).encode())
+        for const in obj.co_consts:
+            _digest(h, const, depth + 1, seen)
+    elif isinstance(obj, (types.FunctionType, types.MethodType)):
+        fn = getattr(obj, "__func__", obj)
+        _digest(h, fn.__code__, depth + 1, seen)
+        for part in (fn.__defaults__, fn.__kwdefaults__,
+                     [c.cell_contents for c in fn.__closure__ or () if _filled(c)]):
+            _digest(h, part, depth + 1, seen)
+    elif isinstance(obj, functools.partial):
+        _digest(h, (obj.func, obj.args, obj.keywords), depth + 1, seen)
+    elif isinstance(obj, type):
+        h.update(f"{obj.__module__}.{obj.__qualname__}".encode())
+    elif isinstance(obj, dict):
+        for k, v in obj.items():
+            _digest(h, (k, v), depth + 1, seen)
+    elif isinstance(obj, (list, tuple, set, frozenset)):
+        h.update(type(obj).__name__.encode())
+        for v in (sorted(obj, key=repr) if isinstance(obj, (set, frozenset)) else obj):
+            _digest(h, v, depth + 1, seen)
+    else:
+        h.update(f"{type(obj).__module__}.{type(obj).__qualname__}".encode())
+        if dataclasses.is_dataclass(obj):
+            _digest(h, dataclasses.astuple(obj), depth + 1, seen)
+        elif " at 0x" not in repr(obj):
+            h.update(repr(obj).encode())
+
+
+def _filled(cell) -> bool:
+    try:
+        cell.cell_contents  # noqa: B018 - an empty cell raises
+        return True
+    except ValueError:
+        return False
+
+
 def _fingerprint(checks) -> str:
     h = hashlib.sha256()
     for c in checks:
-        h.update(repr((type(c).__name__, c.name, c.function, c.points, c.visibility,
-                       getattr(c, "timeout_s", None))).encode())
-        h.update(repr(c.args).encode() + repr(sorted(c.kwargs.items())).encode())
-        verify = getattr(c, "verify", None)
-        code = getattr(verify, "__code__", None)
-        if code is not None:
-            h.update(code.co_code)
-        for cell in getattr(verify, "__closure__", None) or ():
-            try:
-                h.update(repr(cell.cell_contents).encode())
-            except ValueError:
-                pass
+        _digest(h, (type(c).__name__, c.name, c.function, c.points, c.visibility, c.timeout_s,
+                    getattr(c, "raises", ()), c.args, sorted(c.kwargs.items()), c.hint))
+        _digest(h, c.verify)
+        _digest(h, getattr(c, "world", None))
     return h.hexdigest()[:16]
 
 
@@ -108,6 +160,8 @@ def load_suite(lab: str | int, checks_dir: str | Path | None = None) -> Suite:
     checks: list = []
     public_points: dict = {}
     include_public = True
+    real_time = False
+    demo_cells: tuple = ()
     source = ""
     directory = Path(checks_dir) if checks_dir is not None else default_checks_dir()
     if checks_dir is not None and not Path(checks_dir).is_dir():
@@ -119,6 +173,17 @@ def load_suite(lab: str | int, checks_dir: str | Path | None = None) -> Suite:
         source = str(path)
         public_points = dict(getattr(private, "PUBLIC_POINTS", {}))
         include_public = bool(getattr(private, "INCLUDE_PUBLIC", True))
+        real_time = bool(getattr(private, "REAL_TIME", False))
+        demo = getattr(private, "DEMO_CELLS", ())
+        if isinstance(demo, str) or not all(isinstance(p, str) for p in demo):
+            raise SuiteError(f"{source}: DEMO_CELLS must be a list of regular expressions")
+        for pattern in demo:
+            try:
+                re.compile(pattern)
+            except re.error as exc:
+                raise SuiteError(f"{source}: DEMO_CELLS holds {pattern!r}, not a regular "
+                                 f"expression ({exc})") from None
+        demo_cells = tuple(demo)
     if include_public:
         try:
             module = importlib.import_module(f"rx150lab.check.lab{lab}")
@@ -150,4 +215,6 @@ def load_suite(lab: str | int, checks_dir: str | Path | None = None) -> Suite:
     if clashes:
         raise SuiteError(f"lab {lab}: check names must be unique, these repeat: "
                          f"{', '.join(clashes)}")
-    return Suite(lab, tuple(checks), source, _fingerprint(checks))
+    options = hashlib.sha256(repr((real_time, demo_cells)).encode()).hexdigest()[:4]
+    return Suite(lab, tuple(checks), source, f"{_fingerprint(checks)}-{options}", real_time,
+                 demo_cells)
