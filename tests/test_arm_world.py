@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from rx150lab import Arm
@@ -147,6 +147,7 @@ def test_rx150lab_demo_runs_headless_and_prints_its_steps(tmp_path):
 @settings(max_examples=40, deadline=None)
 @given(q=st.tuples(*[st.floats(float(lo), float(hi)) for lo, hi in
                      zip(RX150.lower, RX150.upper)]))
+@example(q=(0.0, 0.5, 0.375, 2.0, 0.0))   # the closed fingers fold back into the base column
 def test_a_move_the_arm_accepts_never_touches_the_simulated_table_or_base(q):
     arm = Arm(clock=ManualClock(), strict=True)
     try:

@@ -23,9 +23,10 @@ Three questions, in this order:
    column may leave it, so an arm that got there can always be moved out.
 
 What is simplified: links are segments and fingers rectangles, with the simulator's estimates of
-the pad size and the base column (``sim.body``); the fingers are taken fully open (the widest
-they reach); blocks are not obstacles here (the Arm does not know where they are; the simulator
-does, and stops the arm on them).
+the pad size and the base column (``sim.body``); the fingers are taken fully open for the table
+(the lowest their corners reach) and closed for the base column (the nearest they come to the
+waist axis), so a move is safe wherever the gripper is; blocks are not obstacles here (the Arm
+does not know where they are; the simulator does, and stops the arm on them).
 
 >>> from rx150lab.model import RX150
 >>> lim = Limits.of(RX150)
@@ -242,10 +243,13 @@ def check_clearance(t: ArrayLike, Q: ArrayLike, base_pose: np.ndarray | None = N
             f"the move would put {BODY_POINTS[p]} {where} (at t = {t[k]:.2f} s of the move; it "
             f"gets too low at t = {t[i]:.2f} s). Choose a goal higher above the table, or go "
             f"there in two moves (up first, then across).")
-    if body.in_base_column(start) is not None:
+    # A pad corner nears the waist axis as the fingers close (the column is round), so the
+    # column is checked with the fingers closed, whatever ``finger`` the table was checked with.
+    closed = RX150.gripper.finger_min
+    if body.in_base_column(body.pose(q0.tolist(), closed)) is not None:
         return                                     # already in the base column: may leave it
-    for i, pose in enumerate(poses):
-        part = body.in_base_column(pose)
+    for i, q in enumerate(Q.tolist()):
+        part = body.in_base_column(body.pose(q, closed))
         if part is not None:
             raise CollisionError(
                 f"the move would drive the {part} into the arm's own base (the column within "
