@@ -15,7 +15,7 @@ wall time from asking for the leader's positions to the follower's goal being se
 Pick and place: ``rx150lab demo``'s task (``rx150lab.arm.pick_place.demo``) at speed 1, at the
 wall clock's fastest (1000x) and with a ManualClock that the Arm's waits advance ("max").
 
-    python benchmarks/arm.py           # full run, rewrites docs/benchmarks-arm.md
+    python benchmarks/arm.py           # full run, rewrites docs/benchmarks.md
     python benchmarks/arm.py --quick   # smoke run, prints only
 """
 
@@ -39,7 +39,7 @@ from rx150lab.dynamixel import open_port  # noqa: E402
 from rx150lab.model import RX150  # noqa: E402
 from rx150lab.trajectory import joint_trajectory  # noqa: E402
 
-DOC = Path(__file__).resolve().parent.parent / "docs" / "benchmarks-arm.md"
+DOC = Path(__file__).resolve().parent.parent / "docs" / "benchmarks.md"
 BESIDE = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0.45], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
 SWING = np.array([0.6, 1.3, -1.2, -0.3, 0.4])
 

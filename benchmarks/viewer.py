@@ -3,7 +3,7 @@
 server path, and meshcat-python's own Visualizer sending the same scene; and what the demo's 3D
 replay costs ``rx150lab demo``.
 
-    python benchmarks/viewer.py          # full run, rewrites docs/benchmarks-viewer.md
+    python benchmarks/viewer.py          # full run, rewrites docs/benchmarks.md
     python benchmarks/viewer.py --quick  # fewer frames, prints only
 
 The source is a real ``rx150lab.Arm`` on the simulator (``moving_arm``): torque off and moved by
@@ -50,7 +50,7 @@ from rx150lab.viewer.browser import (  # noqa: E402
     open_notebook,
 )
 
-DOC = Path(__file__).resolve().parent.parent / "docs" / "benchmarks-viewer.md"
+DOC = Path(__file__).resolve().parent.parent / "docs" / "benchmarks.md"
 #: Page-side counters on a meshcat viewer: commands applied and when each arrived (epoch ms,
 #: the same clock as Python's time.time()).
 HOOK = """(expr) => { const v = eval(expr); window.viewer = v;
