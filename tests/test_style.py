@@ -17,8 +17,10 @@ def test_ruff_is_clean():
     ruff = shutil.which("ruff") or str(Path(sys.executable).with_name("ruff"))
     if not Path(ruff).exists() and not shutil.which("ruff"):
         pytest.fail("ruff is not installed: pip install -e '.[test]'")
-    out = subprocess.run([ruff, "check", "rx150lab", "tests", "benchmarks"], cwd=ROOT,
-                         capture_output=True, text=True)
+    # solutions/ and labs/ too: ruff reads notebooks (labs/ may keep the released stubs' long
+    # hint lines and the imports the student will need; pyproject.toml says so)
+    out = subprocess.run([ruff, "check", "rx150lab", "tests", "benchmarks", "solutions", "labs"],
+                         cwd=ROOT, capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
 
 

@@ -27,11 +27,14 @@ from __future__ import annotations
 import contextlib
 import math
 import numbers
+import os
 import signal
+import sysconfig
 import threading
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from .plain import PlainDataError, from_plain, to_plain
@@ -190,6 +193,21 @@ def describe_call(check: Check) -> str:
     return f"{check.function}({', '.join(parts)})"
 
 
+#: where library code lives: the standard library, installed packages and rx150lab itself
+_LIBRARY_DIRS = tuple(sorted({str(Path(p).resolve()) + os.sep for p in (
+    *(sysconfig.get_paths()[k] for k in ("stdlib", "platstdlib", "purelib", "platlib")),
+    Path(__file__).resolve().parent.parent)}))
+
+
+def _is_library(filename: str) -> bool:
+    if filename.startswith("<"):
+        return filename.startswith("<frozen")
+    try:
+        return str(Path(filename).resolve()).startswith(_LIBRARY_DIRS)
+    except (OSError, ValueError):
+        return False
+
+
 def describe_exception(exc: BaseException) -> dict:
     """What a student's function raised, as a reply (plain data): ``kind`` ("not_implemented",
     "exit", "memory" or "error"), ``text`` for messages, and for an error the exception's
@@ -210,8 +228,10 @@ def describe_exception(exc: BaseException) -> dict:
     names = exception_names(type(exc))
     text = f"{type(exc).__name__}: {message}"
     frames = traceback.extract_tb(exc.__traceback__)
-    # the student's own line: the last frame in a notebook cell, else the last one
-    where = next((f for f in reversed(frames) if f.filename.startswith("<")), None) or \
+    # the student's own line: the last frame outside the libraries (a notebook cell is
+    # "<cell 3>" or ipykernel's "/tmp/ipykernel_123/456.py"), else the last one; "line 129 of
+    # ping" would send the student into rx150lab's code
+    where = next((f for f in reversed(frames) if not _is_library(f.filename)), None) or \
         (frames[-1] if frames else None)
     if where is not None:
         text += f" (line {where.lineno}" + ("" if where.name == "<module>" else
@@ -312,6 +332,16 @@ def verdict(check, reply: Mapping, observation: Mapping | None = None) -> CheckR
     return failure(check, f"{call} raised {text}.")
 
 
+#: objects students return by mistake instead of the numbers inside them
+_KNOWN_OBJECTS = {"IKResult": "rx150lab.ik.solve returns an IKResult; its joint angles are "
+                              "result.q (and result.success says whether it reached)"}
+
+
+def _known_object(exc: Exception) -> str:
+    return "".join(f"; {words}" for name, words in _KNOWN_OBJECTS.items()
+                   if f"'{name}'" in str(exc) or f" {name}" in str(exc))
+
+
 def _call(check, fn, args: Sequence) -> dict:
     """``fn(*args, **check.kwargs)`` in this process, as a reply."""
     try:
@@ -322,7 +352,7 @@ def _call(check, fn, args: Sequence) -> dict:
         return {"ok": False, "kind": "timeout", "text": str(exc)}
     except PlainDataError as exc:
         return {"ok": False, "kind": "unplain",
-                "text": f"returned a value that cannot be checked: {exc}"}
+                "text": f"returned a value that cannot be checked: {exc}{_known_object(exc)}"}
     except Exception as exc:
         return describe_exception(exc)
 

@@ -100,6 +100,9 @@ def _fk2_check(name, q1, q2, l1=0.2, l2=0.15):
                       "so T(l1, 0) comes between R(q1) and R(q2)"),
                      (_fk_2link(q1 * _DEG, q2 * _DEG, l1, l2),
                       "that takes the angles as degrees: they are in radians"),
+                     (a(q1) * b(l1, 0) * a(q2) * b(l2, 0),
+                      "that multiplies entry by entry (*): matrices multiply with @"),
+                     (_fk_2link(q1, q2, l1, l1), "the second link is l2 long, not l1"),
                  ]))
 
 
@@ -174,6 +177,23 @@ def _table_diagnosis(t: np.ndarray) -> str:
     return ""
 
 
+def _first_wrong_frame(t: np.ndarray, q) -> str:
+    """Which row first puts its frame's origin somewhere else than the reference table does."""
+    mine, ref = np.eye(4), np.eye(4)
+    for k, ((o, d, a, al), (ro, rd, ra, ral), qi) in enumerate(zip(t, RX150.dh_table, q)):
+        mine, ref = mine @ _dh(qi + o, d, a, al), ref @ _dh(qi + ro, rd, ra, ral)
+        if np.linalg.norm(mine[:3, 3] - ref[:3, 3]) > 1e-6 or \
+                np.abs(mine[:3, 2] - ref[:3, 2]).max() > 1e-6:
+            joint = RX150.joint_names[k]
+            return (f"rows 1-{k} place their frames as the course's table does, row {k + 1} "
+                    f"({joint}) does not: check its numbers (the next joint's axis must "
+                    f"come out as frame {k + 1}'s z)" if k else
+                    "row 1 (waist) already places frame 1 elsewhere than the course's table: "
+                    "d1 is the shoulder axis' height, α1 turns z (up) into the shoulder's "
+                    "axis")
+    return ""
+
+
 def _table_verify(configs: dict):
     expected = {name: fk(q) for name, q in configs.items()}
 
@@ -185,7 +205,7 @@ def _table_verify(configs: dict):
             T = _table_fk(t, q, RX150.tool)
             dp = float(np.linalg.norm(T[:3, 3] - expected[name][:3, 3]))
             if dp > 1e-6:
-                why = _table_diagnosis(t)
+                why = _table_diagnosis(t) or _first_wrong_frame(t, q)
                 return (f"at q = {name} your table puts the gripper centre at "
                         f"{np.round(T[:3, 3], 4).tolist()}, fk(q) at "
                         f"{np.round(expected[name][:3, 3], 4).tolist()} ({100 * dp:.1f} cm off)"

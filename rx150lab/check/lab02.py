@@ -73,6 +73,17 @@ _2LINK_HINT = ("eq. 2-7 for q2 is right (+ or − for the two elbows). For q1, d
                "each with np.arctan2; then compare eq. 2-6's denominator with your drawing.")
 
 
+_REACH_HINT = ("the right-hand side of eq. 2-7, (x² + y² − l1² − l2²) / (2 l1 l2), is outside "
+               "[−1, 1] when the target is farther than l1 + l2 or nearer than |l1 − l2|: "
+               "raise ValueError then, saying why (np.arccos would return NaN, and a NaN sent "
+               "to an arm is never a good idea).")
+
+
+def _reach_check(x, y, l1=0.2, l2=0.15, note=""):
+    return Check(f"ik_2link refuses ({x}, {y}){note}", "ik_2link", args=(x, y, l1, l2),
+                 raises=ValueError, hint=_REACH_HINT)
+
+
 def _2link_check(x, y, elbow, l1=0.2, l2=0.15, note=""):
     return Check(f"ik_2link, target ({x}, {y}), elbow={elbow}{note}", "ik_2link",
                  args=(x, y, l1, l2), kwargs={"elbow": elbow}, hint=_2LINK_HINT,
@@ -95,6 +106,8 @@ def _rx150_verify(position, pitch, elbow):
     def verify(value):
         q, problem = _numeric(value, (5,))
         if problem:
+            if "finite" in problem:
+                return problem + _NAN_WHY
             return problem
         if np.abs(q).max() > 2 * math.pi + 1e-9:
             return f"got {_fmt(q)}: the joint angles are in radians"
@@ -109,6 +122,15 @@ def _rx150_verify(position, pitch, elbow):
     return verify
 
 
+#: m: from the wrist_angle axis to the gripper centre (0.065 + 0.043 + 0.023 + 0.027575)
+_L4 = 0.158575
+#: what a NaN from ik_rx150 nearly always means
+_NAN_WHY = ("; a NaN comes from np.arccos of a number outside [−1, 1]: the wrist point your code "
+            "computed is out of the two links' reach, though the target is not. Is the pitch "
+            "in radians, and is the wrist point L4 = 0.158575 m back from the gripper centre "
+            "(r_w = r − L4·cos(pitch), z_w = z + L4·sin(pitch), from the shoulder axis)?")
+
+
 def _rx150_diagnosis(q, position, pitch) -> str:
     from ..ik import analytic
 
@@ -118,6 +140,12 @@ def _rx150_diagnosis(q, position, pitch) -> str:
     if abs(q[1] + q[2] + q[3] - pitch) > 1e-6:
         return (f"; the gripper's pitch is q2 + q3 + q4 = {q[1] + q[2] + q[3]:.4f}, the target's "
                 f"is {pitch}: q4 = pitch − q2 − q3")
+    got = fk(q)[:3, 3]
+    lift = 2 * _L4 * math.sin(pitch)
+    if abs(pitch) > 1e-3 and np.allclose(got, np.asarray(position) - [0.0, 0.0, lift], atol=1e-5):
+        return (f"; the gripper is {100 * lift:.1f} cm = 2·L4·sin(pitch) too low: the wrist "
+                f"point's height has the wrong sign. A positive pitch tips the gripper down, "
+                f"so the wrist axis is above the gripper centre: z_w = z + L4·sin(pitch)")
     for sol in analytic(position, pitch):
         d = np.asarray(q) - sol
         for k in (1, 2):
@@ -147,6 +175,9 @@ def _position_verify(position, q0, tol):
     q0 = np.asarray(q0, dtype=float)
 
     def verify(value):
+        if isinstance(value, dict) and "x" in value and "fun" in value:
+            return ("got scipy's OptimizeResult (x, fun, success, ...), not the joint angles: "
+                    "return res.x")
         q, problem = _numeric(value, (5,))
         if problem:
             return problem
@@ -172,8 +203,8 @@ def _slsqp_check(position, q0, name):
                  verify=_position_verify(position, q0, 1e-4))
 
 
-def _dls(q, position, damping, square=True):
-    J = jacobian(q)[:3]
+def _dls(q, position, damping, square=True, rows=slice(0, 3)):
+    J = jacobian(q)[rows]
     e = np.asarray(position, dtype=float) - fk(q)[:3, 3]
     lam = damping**2 if square else damping
     return J.T @ np.linalg.solve(J @ J.T + lam * np.eye(3), e)
@@ -193,6 +224,9 @@ def _step_check(q, position, damping, name):
                          (-_dls(q, position, damping),
                           "the step points away from the target: e = target − current"),
                          (_dls(q, position, 0.0), "that is the undamped step (λ = 0)"),
+                         (_dls(q, position, damping, rows=slice(3, 6)),
+                          "that uses the Jacobian's angular rows, jacobian(q)[3:]: the "
+                          "position rows are jacobian(q)[:3]"),
                      ]))
 
 
@@ -209,6 +243,7 @@ CHECKS: list[Check] = [
     _2link_check(0.25, 0.1, 1),
     _2link_check(-0.1, 0.2, 1, note=" (behind the base, x < 0)"),
     _2link_check(0.2, 0.15, -1, note=" (the other elbow)"),
+    _reach_check(0.5, 0.0, note=" (farther than l1 + l2 = 0.35 m)"),
     _rx150_check([0.25, 0.0, 0.15], 0.5, 1),
     _rx150_check([0.15, 0.2, 0.1], 1.0, 1, note=" (off to the side, pointing down)"),
     _rx150_check([0.3, 0.0, 0.375], 0.0, -1, note=" (elbow down)"),

@@ -482,6 +482,14 @@ def _trim_verify(t, q, tol):
                 return (f"{kept}, expected {len(et)}: the still sample just before the motion "
                         f"begins (and the one just after it ends) must be kept, so the trimmed "
                         f"recording starts and ends at rest")
+            if m == len(et) - 1 and np.allclose(gq, eq[1:], atol=1e-12):
+                return (f"{kept}, expected {len(et)}: the first sample you kept is the first "
+                        f"that moved (sample {i0 + 1}); keep the still one just before it "
+                        f"(sample {i0}) too, so the trimmed recording starts at rest")
+            if m == len(et) - 1 and np.allclose(gq, eq[:-1], atol=1e-12):
+                return (f"{kept}, expected {len(et)}: the last sample you kept is one before "
+                        f"the arm settled; keep sample {i1} too, so the trimmed recording ends "
+                        f"at rest")
             if m == len(t) - i0:
                 return (f"{kept}, expected {len(et)}: the still part at the start is cut, but "
                         f"not the one at the end")

@@ -29,6 +29,8 @@ def _fmt(a) -> str:
 
 def _numeric(value, shape: tuple[int, ...]) -> tuple[np.ndarray | None, str | None]:
     """The value as a float array of ``shape``, or (None, what is wrong with it)."""
+    if value is None:   # np.asarray(None, dtype=float) is nan: "got nan" would mislead
+        return None, "returned None: is its `return` missing?"
     try:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
