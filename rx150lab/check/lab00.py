@@ -381,7 +381,13 @@ def _pose_verify(q, moving_time, accel_time, allowed):
                 if got == (0, 0):
                     why = ("; without a profile every goal is a step at full speed: the "
                            "thesis's jerking")
-                elif got == (round(moving_time), round(accel_time)) or got[0] < 100:
+                elif got == (round(moving_time), round(accel_time)):
+                    why = "; those look like seconds: the time-based registers count ms"
+                elif got[0] == 0 or got[1] == 0 and pa:
+                    which = "profile_velocity" if got[0] == 0 else "profile_acceleration"
+                    why = (f"; {which} is still 0 (what a reboot leaves): write both "
+                           f"registers, Profile Acceleration and Profile Velocity")
+                elif got[0] < 100:
                     why = "; those look like seconds: the time-based registers count ms"
                 elif got == (pa, pv):
                     why = "; Profile Velocity is the move's time, Profile Acceleration the ramp's"
