@@ -243,7 +243,7 @@ CHECKS: list[Check] = [
     _2link_check(0.25, 0.1, 1),
     _2link_check(-0.1, 0.2, 1, note=" (behind the base, x < 0)"),
     _2link_check(0.2, 0.15, -1, note=" (the other elbow)"),
-    _reach_check(0.5, 0.0, note=" (farther than l1 + l2 = 0.35 m)"),
+    _reach_check(0.4, 0.1, note=" (farther than l1 + l2 = 0.35 m)"),
     _rx150_check([0.25, 0.0, 0.15], 0.5, 1),
     _rx150_check([0.15, 0.2, 0.1], 1.0, 1, note=" (off to the side, pointing down)"),
     _rx150_check([0.3, 0.0, 0.375], 0.0, -1, note=" (elbow down)"),
