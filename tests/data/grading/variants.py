@@ -261,7 +261,7 @@ def ik_2link(x, y, l1, l2, elbow=1):
     q2 = elbow * np.arccos(np.clip(c2, -1, 1) if abs(c2) < 1 + 1e-12 else c2)
     q1 = np.arctan2(y, x) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
     return np.array([q1, q2])
-""", False),
+""", True),   # a public check asks for the ValueError too: a NaN must not pass 3/3
         ("atan_quadrants", "ik_2link", """
 def ik_2link(x, y, l1, l2, elbow=1):
     c2 = (x**2 + y**2 - l1**2 - l2**2) / (2 * l1 * l2)
