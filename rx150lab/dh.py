@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 import numpy as np
 import sympy
 
-from . import _checks
+from . import arguments
 
 #: a DH entry: a number or a sympy expression
 Expr = float | sympy.Basic
@@ -53,7 +53,7 @@ def _entry(x, name: str = "entry"):
     if isinstance(x, bool) or not isinstance(x, (numbers.Real, np.integer, np.floating)):
         hint = (f"; make a symbol with sympy.Symbol({x!r})" if isinstance(x, str) else "")
         raise TypeError(f"{name} must be a number or a sympy expression, not "
-                        f"{type(x).__name__} {_checks.show(x)}{hint}")
+                        f"{type(x).__name__} {arguments.show(x)}{hint}")
     if not math.isfinite(float(x)):
         raise ValueError(f"{name} is {float(x)!r}: NaN and infinity are not allowed")
     return _exact(x)
@@ -123,7 +123,7 @@ def joint_symbols(n: int) -> tuple[sympy.Symbol, ...]:
     >>> joint_symbols(3)
     (q1, q2, q3)
     """
-    n = _checks.integer(n, "n", lo=1, hi=MAX_ROWS)
+    n = arguments.integer(n, "n", lo=1, hi=MAX_ROWS)
     return sympy.symbols(f"q1:{n + 1}", real=True)
 
 
@@ -131,12 +131,12 @@ def _rows(table) -> list[tuple]:
     """The table's rows as tuples of sympy entries, checked (row and entry named on error)."""
     if table is None or isinstance(table, (str, bytes, Mapping)):
         raise TypeError(f"a DH table is a list of rows (theta, d, a, alpha); got "
-                        f"{_checks.show(table)}")
+                        f"{arguments.show(table)}")
     try:
         rows = [tuple(r) for r in table]
     except TypeError:
         raise TypeError(f"a DH table is a list of rows (theta, d, a, alpha); got "
-                        f"{_checks.show(table)}") from None
+                        f"{arguments.show(table)}") from None
     if not rows:
         raise ValueError("the DH table has no rows; give one row (theta, d, a, alpha) per joint")
     if len(rows) > MAX_ROWS:
@@ -161,7 +161,7 @@ def _as_matrix(tool) -> sympy.Matrix:
         raise ValueError(f"the tool transform must be 4x4; got shape {shape}")
     if np.asarray(tool).dtype.kind == "O":   # symbols inside: check entry by entry
         return sympy.Matrix([[_entry(v, "tool entry") for v in row] for row in tool])
-    T = _checks.pose_matrix(tool, "tool")
+    T = arguments.pose_matrix(tool, "tool")
     return sympy.Matrix(T.tolist()).applyfunc(_exact)
 
 
@@ -180,7 +180,7 @@ def link_transforms(table: Iterable, modified: bool = False,
     if not all(isinstance(v, sympy.Symbol) for v in q):
         raise TypeError(f"q must be sympy symbols, e.g. dh.joint_symbols({len(rows)}); got {q}")
     if not isinstance(modified, (bool, np.bool_)):
-        raise TypeError(f"modified must be True or False; got {_checks.show(modified)}")
+        raise TypeError(f"modified must be True or False; got {arguments.show(modified)}")
     link = mdh_matrix if modified else dh_matrix
     out = []
     for qi, (theta, d, a, alpha) in zip(q, rows, strict=True):
@@ -227,7 +227,7 @@ def fk_symbolic(table: Iterable, tool: object = None, modified: bool = False, si
     """
     rows = _rows(table)
     if not isinstance(simplify, (bool, np.bool_)):
-        raise TypeError(f"simplify must be True or False; got {_checks.show(simplify)}")
+        raise TypeError(f"simplify must be True or False; got {arguments.show(simplify)}")
     T = sympy.eye(4)
     for A in link_transforms(rows, modified=modified, q=q):
         T = T * A
@@ -253,14 +253,14 @@ def lambdify_fk(table: Iterable, tool: object = None, modified: bool = False,
     T = fk_symbolic(rows, tool, modified=modified, simplify=False, q=q)
     if params is not None and not isinstance(params, Mapping):
         raise TypeError(f"params must be a dict of symbol -> number, e.g. {{'l1': 0.1}}; got "
-                        f"{_checks.show(params)}")
+                        f"{arguments.show(params)}")
     if params:
         subs = {}
         for k, v in params.items():
             if not isinstance(k, (str, sympy.Symbol)):
                 raise TypeError(f"params keys are symbol names or sympy symbols; got {k!r}")
-            subs[sympy.Symbol(k) if isinstance(k, str) else k] = _checks.real_scalar(
-                v, f"params[{str(k)!r}]", hint="a length in m or an angle in rad")
+            subs[sympy.Symbol(k) if isinstance(k, str) else k] = arguments.real_scalar(
+                v, f"params[{str(k)!r}]", "a length in m or an angle in rad")
         # a symbol in the table may carry assumptions (positive=True): match by name too
         by_name = {str(s): s for s in T.free_symbols}
         T = T.subs({by_name.get(str(k), k): v for k, v in subs.items()})
@@ -273,7 +273,7 @@ def lambdify_fk(table: Iterable, tool: object = None, modified: bool = False,
     n = len(rows)
 
     def fk_numeric(qv: np.ndarray) -> np.ndarray:
-        qv = _checks.real_array(qv, "q", [(n,), (-1, n)], hint=f"{n} joint angles in rad")
+        qv = arguments.real_array(qv, "q", [(n,), (-1, n)], f"{n} joint angles in rad")
         vals = entries(*np.moveaxis(qv, -1, 0))
         vals = np.broadcast_arrays(*[np.asarray(v, dtype=float) for v in vals])
         return np.stack(vals, axis=-1).reshape(qv.shape[:-1] + (4, 4))
@@ -289,9 +289,9 @@ def to_latex(expr: object, name: str | None = None) -> str:
     'x = q_{1} + 1'
     """
     if name is not None and not isinstance(name, str):
-        raise TypeError(f"name must be a string such as 'T' or None; got {_checks.show(name)}")
+        raise TypeError(f"name must be a string such as 'T' or None; got {arguments.show(name)}")
     if not isinstance(expr, (sympy.Basic, sympy.MatrixBase, numbers.Number)):
-        raise TypeError(f"expr must be a sympy expression or matrix; got {_checks.show(expr)}")
+        raise TypeError(f"expr must be a sympy expression or matrix; got {arguments.show(expr)}")
     body = sympy.latex(expr)
     return f"{name} = {body}" if name else body
 

@@ -32,7 +32,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _checks
+from . import arguments
 from .model import RX150, ArmModel, _chain_lengths
 
 __all__ = [
@@ -54,12 +54,13 @@ __all__ = [
 ]
 
 _Q_HINT = "q holds the 5 joint angles (waist, shoulder, elbow, wrist_angle, wrist_rotate) in rad"
+_Q_WHAT = "the 5 joint angles (waist, shoulder, elbow, wrist_angle, wrist_rotate) in rad"
 
 
 def _model(model) -> ArmModel:
     if not isinstance(model, ArmModel):
         raise TypeError(f"model must be an rx150lab.model.ArmModel such as RX150; got "
-                        f"{_checks.show(model)}")
+                        f"{arguments.show(model)}")
     return model
 
 
@@ -124,7 +125,7 @@ def planar_points(q: ArrayLike, lengths: tuple[float, float, float, float, float
     except (TypeError, ValueError, IndexError, KeyError):
         ok = False
     if not ok:
-        qa = _checks.real_array(q, "q", hint=_Q_HINT)
+        qa = arguments.real_array(q, "q", what=_Q_WHAT)
         if qa.ndim != 1 or qa.size < 4:
             raise ValueError(f"q must hold at least the 4 joints waist..wrist_angle (rad); got "
                              f"shape {qa.shape}")
@@ -132,7 +133,7 @@ def planar_points(q: ArrayLike, lengths: tuple[float, float, float, float, float
     if lengths is None:
         lengths = _LENGTHS
     else:
-        lengths = tuple(float(v) for v in _checks.real_array(
+        lengths = tuple(float(v) for v in arguments.real_array(
             lengths, "lengths", (5,), hint="pass kinematics.chain_lengths(model)"))
     r_el, z_el, r_wr, z_wr, r_ee, z_ee, _, _ = _plane(q2, q3, q4, *lengths)
     return {"shoulder": (0.0, lengths[0]), "elbow": (r_el, z_el), "wrist": (r_wr, z_wr),
@@ -168,7 +169,7 @@ def _joint_vector(q):
             a = a.astype(float, copy=False)
             if np.isfinite(a).all() and np.abs(a).max(initial=0.0) <= MAX_JOINT_ANGLE:
                 return a
-    a = _checks.real_array(q, "q", [(5,), (-1, 5)], hint=_Q_HINT)
+    a = arguments.real_array(q, "q", [(5,), (-1, 5)], _Q_WHAT)
     big = np.argwhere(np.abs(a) > MAX_JOINT_ANGLE)
     if big.size:
         where = tuple(int(i) for i in big[0])
@@ -248,8 +249,8 @@ def link_frames(q: ArrayLike, model: ArmModel = RX150) -> np.ndarray:
     """
     model = _model(model)
     n = model.n_joints
-    q = _checks.real_array(q, "q", [(n,), (-1, n)],
-                           hint=f"q holds the {n} joint angles {model.joint_names} in rad")
+    q = arguments.real_array(q, "q", [(n,), (-1, n)],
+                           what=f"the {n} joint angles {model.joint_names} in rad")
     single = q.ndim == 1
     qb = np.atleast_2d(q)
     m = qb.shape[0]
@@ -352,7 +353,7 @@ class DHChain:
             rows = [tuple(r) for r in table]
         except TypeError:
             raise TypeError(f"table must be a list of DH rows (theta_offset, d, a, alpha); got "
-                            f"{_checks.show(table)}") from None
+                            f"{arguments.show(table)}") from None
         if not rows:
             raise ValueError("table has no rows: a DH table has one row (theta_offset, d, a, "
                              "alpha) per joint")
@@ -360,11 +361,11 @@ class DHChain:
             if len(r) != 4:
                 raise ValueError(f"DH row {i} has {len(r)} entries; a row is (theta_offset, d, "
                                  f"a, alpha)")
-        arr = _checks.real_array(rows, "table", (-1, 4),
+        arr = arguments.real_array(rows, "table", (-1, 4),
                                  hint="entries are numbers in m and rad (use dh.lambdify_fk for "
                                       "symbols)")
         if not isinstance(modified, (bool, np.bool_)):
-            raise TypeError(f"modified must be True or False; got {_checks.show(modified)}")
+            raise TypeError(f"modified must be True or False; got {arguments.show(modified)}")
         # a link longer than a kilometre is a unit mistake, and 1e308 would overflow the FK
         big = np.argwhere(np.abs(arr[:, 1:3]) > MAX_LINK_LENGTH)
         if big.size:
@@ -374,12 +375,12 @@ class DHChain:
         self.n = arr.shape[0]
         self.offset, self.d, self.a, alpha = arr.T
         self.ca, self.sa = np.cos(alpha), np.sin(alpha)
-        self.tool = np.eye(4) if tool is None else _checks.pose_matrix(tool, "tool")
+        self.tool = np.eye(4) if tool is None else arguments.pose_matrix(tool, "tool")
         self.modified = bool(modified)
 
     def _q(self, q) -> np.ndarray:
-        return _checks.real_array(q, "q", (self.n,),
-                                  hint=f"this chain has {self.n} joints (angles in rad)")
+        return arguments.real_array(q, "q", (self.n,),
+                                  what=f"the chain's {self.n} joint angles in rad")
 
     def links(self, q: ArrayLike) -> np.ndarray:
         """(n, 4, 4) link matrices A_i(q_i)."""
@@ -436,21 +437,21 @@ def rotation_x(angle: float) -> np.ndarray:
     >>> rotation_x(np.pi / 2) @ [0, 1, 0]
     array([0.000000e+00, 6.123234e-17, 1.000000e+00])
     """
-    angle = _checks.real_scalar(angle, "angle", hint="an angle in rad")
+    angle = arguments.real_scalar(angle, "angle", "an angle in rad")
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def rotation_y(angle: float) -> np.ndarray:
     """3x3 rotation about y (pitch; positive tips x down towards -z)."""
-    angle = _checks.real_scalar(angle, "angle", hint="an angle in rad")
+    angle = arguments.real_scalar(angle, "angle", "an angle in rad")
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def rotation_z(angle: float) -> np.ndarray:
     """3x3 rotation about z (yaw)."""
-    angle = _checks.real_scalar(angle, "angle", hint="an angle in rad")
+    angle = arguments.real_scalar(angle, "angle", "an angle in rad")
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -461,9 +462,9 @@ def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     >>> np.allclose(rpy_to_matrix(0, np.pi / 2, 0) @ [1, 0, 0], [0, 0, -1])
     True
     """
-    roll = _checks.real_scalar(roll, "roll", hint="an angle in rad")
-    pitch = _checks.real_scalar(pitch, "pitch", hint="an angle in rad")
-    yaw = _checks.real_scalar(yaw, "yaw", hint="an angle in rad")
+    roll = arguments.real_scalar(roll, "roll", "an angle in rad")
+    pitch = arguments.real_scalar(pitch, "pitch", "an angle in rad")
+    yaw = arguments.real_scalar(yaw, "yaw", "an angle in rad")
     return rotation_z(yaw) @ rotation_y(pitch) @ rotation_x(roll)
 
 
@@ -476,8 +477,8 @@ def matrix_to_rpy(R: ArrayLike) -> tuple[float, float, float]:
     >>> np.round(matrix_to_rpy(rpy_to_matrix(0.1, 0.2, 0.3)), 12)
     array([0.1, 0.2, 0.3])
     """
-    R = _checks.real_array(R, "R", (3, 3), hint="a 3x3 rotation matrix")
-    _checks.rotation_matrix(R, "R")
+    R = arguments.real_array(R, "R", (3, 3), "a 3x3 rotation matrix")
+    arguments.rotation_matrix(R, "R")
     cp = math.hypot(R[0, 0], R[1, 0])
     pitch = math.atan2(-R[2, 0], cp)
     if cp > 1e-12:
@@ -493,7 +494,7 @@ def pose_from_components(x: float = 0.0, y: float = 0.0, z: float = 0.0, roll: f
     array([0.25, 0.  , 0.15])
     """
     for name, v in (("x", x), ("y", y), ("z", z)):
-        _checks.real_scalar(v, name, hint="a position in metres")
+        arguments.real_scalar(v, name, "a position in metres")
     T = np.eye(4)
     T[:3, :3] = rpy_to_matrix(roll, pitch, yaw)
     T[:3, 3] = (x, y, z)
@@ -506,7 +507,7 @@ def components_from_pose(T: ArrayLike) -> tuple[float, float, float, float, floa
     >>> np.round(components_from_pose(fk(RX150.sleep)), 6)
     array([0.123089, 0.      , 0.073408, 0.      , 0.55    , 0.      ])
     """
-    T = _checks.pose_matrix(T, "T")
+    T = arguments.pose_matrix(T, "T")
     roll, pitch, yaw = matrix_to_rpy(T[:3, :3])
     return float(T[0, 3]), float(T[1, 3]), float(T[2, 3]), roll, pitch, yaw
 
@@ -521,8 +522,8 @@ def reachable_yaw(x: float, y: float) -> float:
     >>> round(reachable_yaw(0.2, 0.2), 6)
     0.785398
     """
-    return math.atan2(_checks.real_scalar(y, "y", hint="a position in metres"),
-                      _checks.real_scalar(x, "x", hint="a position in metres"))
+    return math.atan2(arguments.real_scalar(y, "y", "a position in metres"),
+                      arguments.real_scalar(x, "x", "a position in metres"))
 
 
 def pose_5dof(x: float, y: float, z: float, pitch: float = 0.0, roll: float = 0.0) -> np.ndarray:
@@ -542,8 +543,8 @@ def pose_error(T: ArrayLike, T_target: ArrayLike) -> tuple[float, float]:
     >>> np.round(pose_error(np.eye(4), pose_from_components(0.03, 0.04, 0, roll=0.1)), 12)
     array([0.05, 0.1 ])
     """
-    T = _checks.pose_matrix(T, "T")
-    T_target = _checks.pose_matrix(T_target, "T_target")
+    T = arguments.pose_matrix(T, "T")
+    T_target = arguments.pose_matrix(T_target, "T_target")
     dp = float(np.linalg.norm(T[:3, 3] - T_target[:3, 3]))
     R = T_target[:3, :3].T @ T[:3, :3]
     # atan2(|sin|, cos) stays accurate near 0 and π, unlike acos of the trace.

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import _checks
+from . import arguments
 
 __all__ = [
     "ArmModel",
@@ -114,8 +114,8 @@ class GripperGeometry:
         >>> round(RX150.gripper.finger_position(0.0), 6)
         0.019494
         """
-        horn_angle = _checks.real_scalar(horn_angle, "horn_angle", hint="the gripper servo's "
-                                         "angle in rad")
+        horn_angle = arguments.real_scalar(horn_angle, "horn_angle",
+                                           "the gripper servo's angle in rad")
         r, L = self.horn_radius, self.arm_length
         a1 = r * math.sin(horn_angle)
         c = math.sqrt(r * r - a1 * a1)
@@ -269,13 +269,13 @@ class ArmModel:
         if not n or not all(isinstance(j, str) for j in self.joint_names):
             raise ValueError(f"{self.name}: joint_names must be a non-empty tuple of names")
         for f in ("lower", "upper", "velocity_limits", "effort_limits", "home", "sleep"):
-            v = _checks.real_array(getattr(self, f), f"{self.name}.{f}", (n,))
+            v = arguments.real_array(getattr(self, f), f"{self.name}.{f}", (n,))
             object.__setattr__(self, f, _frozen(v))
         if not np.all(self.lower < self.upper):
             raise ValueError(f"{self.name}: every lower limit must be below its upper limit; got "
                              f"lower={self.lower.tolist()}, upper={self.upper.tolist()}")
         for f, shape in (("M", (4, 4)), ("tool", (4, 4)), ("Slist", (6, n))):
-            v = _checks.real_array(getattr(self, f), f"{self.name}.{f}", shape)
+            v = arguments.real_array(getattr(self, f), f"{self.name}.{f}", shape)
             object.__setattr__(self, f, _frozen(v))
         for f in ("dh_table", "mdh_table"):
             if len(getattr(self, f)) != n:
@@ -311,7 +311,7 @@ class ArmModel:
         2
         """
         if not isinstance(name, str):
-            raise TypeError(f"a joint name is a string such as 'elbow'; got {_checks.show(name)}")
+            raise TypeError(f"a joint name is a string such as 'elbow'; got {arguments.show(name)}")
         try:
             return self.joint_names.index(name)
         except ValueError:
@@ -325,7 +325,7 @@ class ArmModel:
         >>> RX150.servo_name(4), RX150.servo_name(42)
         ('wrist_angle', 'unknown')
         """
-        sid = _checks.integer(servo_id, "servo_id", lo=0, hi=253)
+        sid = arguments.integer(servo_id, "servo_id", lo=0, hi=253)
         for name, s in self.servo_ids.items():
             if s == sid:
                 return name
@@ -338,9 +338,9 @@ class ArmModel:
         (True, False)
         """
         n = self.n_joints
-        qa = _checks.real_array(q, "q", [(n,), (-1, n)],
-                                hint=f"q holds the {n} joint angles {self.joint_names} in rad")
-        tol = _checks.real_scalar(tol, "tol", lo=0.0)
+        qa = arguments.real_array(q, "q", [(n,), (-1, n)],
+                                what=f"the {n} joint angles {self.joint_names} in rad")
+        tol = arguments.real_scalar(tol, "tol", lo=0.0)
         ok = np.all((qa >= self.lower - tol) & (qa <= self.upper + tol), axis=-1)
         return bool(ok) if qa.ndim == 1 else ok
 

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._checks import real_array
+from .arguments import real_array
 
 __all__ = [
     "TICKS_PER_REV", "CENTER_TICKS", "RAD_PER_TICK", "MAX_TICKS",

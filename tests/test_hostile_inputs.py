@@ -120,7 +120,7 @@ def test_profile_units_say_the_register_range():
         units.to_signed(5, 3)
     with pytest.raises(ValueError, match="whole register values"):
         units.to_signed(1.5, 2)
-    with pytest.raises(TypeError, match="ticks must be numbers, not str"):
+    with pytest.raises(TypeError, match="ticks must be real numbers, not str"):
         units.ticks_to_rad("2048")
 
 
@@ -222,7 +222,7 @@ def test_dh_refuses_strings_and_nan_with_the_fix():
     with pytest.raises(ValueError, match="at most 12"):
         dh.fk_symbolic([(0, 0, 1, 0)] * 13)
     f = dh.lambdify_fk([(0, 0, 1, 0)])
-    with pytest.raises(ValueError, match=r"q\[0\] is nan"):
+    with pytest.raises(ValueError, match=r"q\[0\] = nan"):
         f([math.nan])
     with pytest.raises(ValueError, match="rotation"):
         kinematics.DHChain([(0, 0, 1, 0)], tool=np.ones((4, 4)))
@@ -309,7 +309,7 @@ def test_thesis_slsqp_verified_or_refuses(position, q0, Q, reg):
 
 
 def test_nan_in_q0_is_refused_not_reported_as_success():
-    with pytest.raises(ValueError, match=r"q0\[4\] is nan"):
+    with pytest.raises(ValueError, match=r"q0\[4\] = nan"):
         ik.solve([0.25, 0, 0.15], q0=[0, 0, 0, 0, math.nan])
     with pytest.raises(ValueError, match=r"q0 must have shape \(5,\)"):
         ik.solve([0.25, 0, 0.15], q0=[0, 0, 0])
@@ -336,15 +336,15 @@ def test_pose_with_nan_or_a_wrong_last_row_is_refused():
         ik.solve(T)
     T = pose_from_components(0.25, 0, 0.15)
     T[1, 1] = math.nan
-    with pytest.raises(ValueError, match=r"target\[1, 1\] is nan"):
+    with pytest.raises(ValueError, match=r"target\[1, 1\] = nan"):
         ik.solve(T)
 
 
 @pytest.mark.parametrize("target, err, words", [
     (np.zeros(4), ValueError, r"target must have shape \(3,\) or \(4, 4\)"),
-    (np.eye(5), ValueError, r"got shape \(5, 5\)"),
+    (np.eye(5), ValueError, r"target has shape \(5, 5\)"),
     (["a", "b", "c"], TypeError, "target must be real numbers"),
-    (None, TypeError, "target is None"),
+    (None, TypeError, "target = None"),
     ([1e5, 0, 0], ValueError, "did you give millimetres"),
 ])
 def test_wrong_targets_are_named(target, err, words):
@@ -358,9 +358,9 @@ def test_solve_refuses_unknown_options_and_lists_the_valid_ones():
         ik.solve([0.25, 0, 0.15], restart=3)
     with pytest.raises(TypeError, match="'regularisation'.*regularization"):
         ik.solve([0.25, 0, 0.15], method="slsqp", regularisation=0.1)
-    with pytest.raises(ValueError, match=r"targets\[1\]: target\[2\] is nan"):
+    with pytest.raises(ValueError, match=r"targets\[1\]: target\[2\] = nan"):
         ik.solve_path([[0.25, 0, 0.15], [0.25, 0, math.nan]])
-    with pytest.raises(ValueError, match="tol_position is -1; it must be at least 1e-12"):
+    with pytest.raises(ValueError, match="tol_position = -1: tol_position must be at least 1e-12"):
         ik.solve([0.25, 0, 0.15], tol_position=-1)
 
 
@@ -373,5 +373,5 @@ def test_numeric_bounds_its_work_and_checks_user_functions():
     with pytest.raises(ValueError, match="your fk raised ZeroDivisionError"):
         ik.numeric(np.array([0.2, 0, 0.1]), fk=lambda q: 1 / 0, lower=-np.ones(2),
                    upper=np.ones(2))
-    with pytest.raises(ValueError, match="restarts is -1"):
+    with pytest.raises(ValueError, match="restarts = -1"):
         ik.numeric(np.array([0.2, 0, 0.1]), restarts=-1)

@@ -374,9 +374,10 @@ def test_cartesian_line_refuses_bad_arguments_before_solving():
         (dict(start=RX150.home, delta=(0, 0, 0.01), wp_period=0.0), "wp_period = 0"),
         (dict(start=RX150.home, delta=(0, 0, 0.01), moving_time=10.0, wp_period=1e-6),
          "wp_period = 1e-06 s makes 1e+07 waypoints for a 10 s line, more than the 10000"),
-        (dict(start=[0.0] * 4, delta=(0, 0, 0.01)), "start has shape (4,): give the 5 joint"),
-        (dict(start=np.ones((4, 4)), delta=(0, 0, 0.01)), "start's upper-left 3x3 is not a "
-                                                          "rotation"),
+        (dict(start=[0.0] * 4, delta=(0, 0, 0.01)), "start has shape (4,): start must have "
+                                                     "shape (5,) (the RX150's 5 joint"),
+        (dict(start=np.vstack([np.ones((3, 4)), [0, 0, 0, 1]]), delta=(0, 0, 0.01)),
+         "start's rotation (upper-left 3x3) is not a rotation"),
         (dict(start=RX150.home, end=np.diag([1.0, 1.0, 1.0, 2.0])), "end's last row"),
         (dict(start=RX150.home, delta=(0, 0, math.inf)), "delta[2] = inf"),
         (dict(start=RX150.home, delta=(0, 0, 0.01), q0=[math.nan] * 5), "q0[0] = nan"),

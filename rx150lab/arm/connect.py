@@ -27,10 +27,11 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .. import _checks
+from .. import arguments
 from ..dynamixel.bus import ServoBus
 from ..dynamixel.control_table import DriveMode, OperatingMode
 from ..dynamixel.errors import ArgumentError, ServoCommunicationError
+from ..dynamixel.protocol import MAX_ID
 from ..model import ArmModel
 from .errors import WrongServoModel
 from .safety import Limits
@@ -65,7 +66,7 @@ def parse_ids(ids, model: ArmModel) -> dict[str, int]:
         out = {**model.servo_ids, **ids}
     elif isinstance(ids, (str, bytes)) or not isinstance(ids, (Sequence, range, np.ndarray)):
         raise TypeError(f"ids must be a dict of servo name -> ID (e.g. rx150lab.arm."
-                        f"SECOND_ARM_IDS) or six IDs in joint order, not {_checks.show(ids)}")
+                        f"SECOND_ARM_IDS) or six IDs in joint order, not {arguments.show(ids)}")
     else:
         seq = list(ids)
         if len(seq) != len(names):
@@ -73,10 +74,7 @@ def parse_ids(ids, model: ArmModel) -> dict[str, int]:
                              f"({', '.join(names)})")
         out = dict(zip(names, seq))
     for n in names:
-        v = out[n]
-        if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not 0 <= v <= 252:
-            raise ValueError(f"ids[{n!r}] = {_checks.show(v)} is not a servo ID (0-252)")
-        out[n] = int(v)
+        out[n] = arguments.integer(out[n], f"ids[{n!r}]", "a servo ID", lo=0, hi=MAX_ID)
     if len(set(out.values())) != len(names):
         raise ValueError(f"ids: {out} gives two servos one ID; every servo needs its own")
     return {n: out[n] for n in names}
@@ -88,7 +86,7 @@ def check_speed(speed, clock) -> float:
         return math.inf
     if isinstance(speed, bool) or not isinstance(speed, numbers.Real):
         raise TypeError(f"speed must be a number (times real time) or 'max', not "
-                        f"{_checks.show(speed)}")
+                        f"{arguments.show(speed)}")
     s = float(speed)
     if not s > 0:   # NaN too
         raise ValueError(f"speed is {speed!r}; give a number > 0 (1 is real time, 10 ten times "
@@ -124,7 +122,7 @@ def open_bus(arm, port, speed: float, clock, baud_rate: int, ids: dict[str, int]
         return ServoBus(port, baud_rate), False, None, clock if clock is not None else \
             _port_clock(port)
     raise TypeError(f"port must be 'sim', a device name ('/dev/ttyUSB0', 'COM5'), a "
-                    f"dynamixel_sdk PortHandler or a ServoBus, not {_checks.show(port)}")
+                    f"dynamixel_sdk PortHandler or a ServoBus, not {arguments.show(port)}")
 
 
 def _port_clock(port):

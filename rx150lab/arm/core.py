@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import _checks, ik
+from .. import arguments, ik
 from ..dynamixel.configuration import MAX_PROFILE_TIME
 from ..dynamixel.errors import ServoError, ServoHardwareError
 from ..kinematics import fk, pose_from_components, reachable_yaw
@@ -112,15 +112,16 @@ class Arm(Teaching):
                  gripper_pressure_upper_limit: int = 350, strict: bool = False,
                  on_exit: str = "sleep", baud_rate: int = 1_000_000, model: ArmModel = RX150):
         if not isinstance(model, ArmModel):
-            raise TypeError(f"model must be an ArmModel such as RX150, not {_checks.show(model)}")
+            raise TypeError(f"model must be an ArmModel such as RX150, not {arguments.show(model)}")
         self.model = model
         self.ids = connect.parse_ids(ids, model)
         self.joint_ids = tuple(self.ids[j] for j in model.joint_names)
         self.all_ids = (*self.joint_ids, self.ids[model.gripper_name])
         self._name_of = {sid: name for name, sid in self.ids.items()}
-        self.base_pose = None if base_pose is None else _checks.pose_matrix(base_pose, "base_pose")
-        self.strict = _flag(strict, "strict")
-        self.on_exit = _checks.choice(on_exit, "on_exit", ON_EXIT)
+        self.base_pose = None if base_pose is None else arguments.pose_matrix(base_pose,
+                                                                                 "base_pose")
+        self.strict = arguments.flag(strict, "strict")
+        self.on_exit = arguments.choice(on_exit, "on_exit", ON_EXIT)
         mt, at = self._check_timing(moving_time, accel_time)
         self.moving_time, self.accel_time = mt, at
         self.gripper = Gripper(self, gripper_pressure, gripper_pressure_lower_limit,
@@ -160,7 +161,7 @@ class Arm(Teaching):
         ((11, 12, 13, 14, 15), True)
         """
         if not isinstance(first, Arm):
-            raise TypeError(f"first must be an Arm, not {_checks.show(first)}")
+            raise TypeError(f"first must be an Arm, not {arguments.show(first)}")
         ids = connect.parse_ids(connect.SECOND_ARM_IDS if ids is None else ids, first.model)
         if first.world is not None:
             first.world.add_arm(base_pose=base_pose, ids=ids, bus=first.bus.port.bus)
@@ -175,7 +176,7 @@ class Arm(Teaching):
         IDs 1-6. On the simulator (``port=None``) it is added to ``first.world`` at
         ``base_pose`` with a simulated port of its own."""
         if not isinstance(first, Arm):
-            raise TypeError(f"first must be an Arm, not {_checks.show(first)}")
+            raise TypeError(f"first must be an Arm, not {arguments.show(first)}")
         if first.world is None:
             if port is None:
                 raise ValueError("port: give the second arm's device (e.g. '/dev/ttyUSB1'); "
@@ -257,10 +258,10 @@ class Arm(Teaching):
 
     @staticmethod
     def _check_timing(moving_time, accel_time) -> tuple[float, float]:
-        mt = _checks.real_scalar(moving_time, "moving_time", lo=0.001, hi=MAX_PROFILE_TIME,
-                                 hint="the move's duration in s, e.g. 2.0")
-        at = _checks.real_scalar(accel_time, "accel_time", lo=0.0, hi=MAX_PROFILE_TIME,
-                                 hint="the ramp time in s, e.g. 0.3")
+        mt = arguments.real_scalar(moving_time, "moving_time", lo=0.001, hi=MAX_PROFILE_TIME,
+                                   unit="s", hint="the move's duration, e.g. 2.0")
+        at = arguments.real_scalar(accel_time, "accel_time", lo=0.0, hi=MAX_PROFILE_TIME,
+                                   unit="s", hint="the ramp time, e.g. 0.3")
         return mt, at
 
     def _timing(self, moving_time, accel_time, clip: bool = True) -> tuple[float, float]:
@@ -330,8 +331,8 @@ class Arm(Teaching):
 
     def _joint_vector(self, q, name: str) -> np.ndarray:
         n = self.model.n_joints
-        return _checks.real_array(q, name, (n,), hint=f"{n} joint angles in rad, "
-                                                       f"{', '.join(self.model.joint_names)}")
+        return arguments.real_array(q, name, (n,), f"{n} joint angles in rad, "
+                                                         f"{', '.join(self.model.joint_names)}")
 
     @_servo_faults
     def set_joint_positions(self, joint_positions: ArrayLike, moving_time: float | None = None,
@@ -341,7 +342,7 @@ class Arm(Teaching):
         Interbotix's API). Returns True when the move was sent (and, with ``blocking``, finished);
         a refused move prints why and returns False."""
         q = self._joint_vector(joint_positions, "joint_positions")
-        return self._move(q, moving_time, accel_time, _flag(blocking, "blocking"))
+        return self._move(q, moving_time, accel_time, arguments.flag(blocking, "blocking"))
 
     @_servo_faults
     def set_single_joint_position(self, joint_name: str, position: float,
@@ -350,20 +351,22 @@ class Arm(Teaching):
         """Move one joint (the others keep their commands)."""
         j = self.model.joint_index(joint_name)
         q = self._commands.copy()
-        q[j] = _checks.real_scalar(position, "position", hint="an angle in rad")
-        return self._move(q, moving_time, accel_time, _flag(blocking, "blocking"))
+        q[j] = arguments.real_scalar(position, "position", "an angle in rad")
+        return self._move(q, moving_time, accel_time, arguments.flag(blocking, "blocking"))
 
     @_servo_faults
     def go_to_home_pose(self, moving_time: float | None = None, accel_time: float | None = None,
                         blocking: bool = True) -> bool:
         """All joints to 0 (the "L" pose)."""
-        return self._move(self.model.home, moving_time, accel_time, _flag(blocking, "blocking"))
+        return self._move(self.model.home, moving_time, accel_time,
+                          arguments.flag(blocking, "blocking"))
 
     @_servo_faults
     def go_to_sleep_pose(self, moving_time: float | None = None, accel_time: float | None = None,
                          blocking: bool = True) -> bool:
         """To the sleep pose, [0, -1.80, 1.55, 0.8, 0]: the arm folded on its base."""
-        return self._move(self.model.sleep, moving_time, accel_time, _flag(blocking, "blocking"))
+        return self._move(self.model.sleep, moving_time, accel_time,
+                          arguments.flag(blocking, "blocking"))
 
     def _plan(self, q, mt: float, at: float, execute: bool = True) -> tuple[np.ndarray, float]:
         """The checked goal and the move's planned duration (s), or MoveRefused. ``at`` may be
@@ -441,14 +444,14 @@ class Arm(Teaching):
 
     def wait_until_stopped(self, timeout: float = 60.0) -> bool:
         """After non-blocking moves: wait (servo time) until every joint has stopped."""
-        timeout = _checks.real_scalar(timeout, "timeout", lo=0.0, hi=3600.0, hint="seconds")
+        timeout = arguments.real_scalar(timeout, "timeout", lo=0.0, hi=3600.0, unit="s")
         with self._faults():
             return self._wait_motion(timeout, limit=timeout)
 
     def pause(self, seconds: float) -> None:
         """Let ``seconds`` of servo time pass (instead of ``time.sleep``: it follows the
         simulator's speed, and watches the gripper's finger limits meanwhile)."""
-        seconds = _checks.real_scalar(seconds, "seconds", lo=0.0, hi=86400.0, hint="seconds")
+        seconds = arguments.real_scalar(seconds, "seconds", lo=0.0, hi=86400.0, unit="s")
         with self._faults():
             if not self.gripper.guarding:
                 self._pause(seconds)
@@ -497,16 +500,16 @@ class Arm(Teaching):
         solution nearest ``custom_guess`` or the present commands), the safety checks, and the
         move if ``execute``. Returns (joint angles, success), as Interbotix does; when no
         solution exists it prints why and returns the closest attempt with False."""
-        T = _checks.pose_matrix(T_sd, "T_sd")
+        T = arguments.pose_matrix(T_sd, "T_sd")
         q0 = self._commands if custom_guess is None else \
             self._joint_vector(custom_guess, "custom_guess")
-        execute = _flag(execute, "execute")
+        execute = arguments.flag(execute, "execute")
         res = ik.solve(T, q0=q0)
         if not res.success:
             return res.q, self._refuse(IKFailed(f"No valid pose could be found: {res.reason}",
                                                 res))
-        return res.q, self._move(res.q, moving_time, accel_time, _flag(blocking, "blocking"),
-                                 execute=execute)
+        return res.q, self._move(res.q, moving_time, accel_time,
+                                 arguments.flag(blocking, "blocking"), execute=execute)
 
     @_servo_faults
     def set_ee_pose_components(self, x: float = 0, y: float = 0, z: float = 0, roll: float = 0,
@@ -519,7 +522,7 @@ class Arm(Teaching):
         in Interbotix's API, ``yaw`` is replaced by that (with a note when it differs)."""
         yaw5 = reachable_yaw(x, y)
         if yaw is not None:
-            yaw = _checks.real_scalar(yaw, "yaw", hint="an angle in rad")
+            yaw = arguments.real_scalar(yaw, "yaw", "an angle in rad")
             if abs(math.remainder(yaw - yaw5, 2 * math.pi)) > 1e-3:
                 print(f"Arm: yaw={yaw:.3f} rad ignored: a 5-DOF arm's gripper points along the "
                       f"waist, yaw = atan2(y, x) = {yaw5:.3f} rad.", file=sys.stderr)
@@ -539,11 +542,11 @@ class Arm(Teaching):
         each with the profile ``wp_moving_time``/``wp_accel_time``; the trajectory time is
         restored afterwards. Returns True when done; a refused line prints why and returns
         False."""
-        delta = [_checks.real_scalar(v, n, hint="m or rad") for v, n in
+        delta = [arguments.real_scalar(v, n, "a distance in m or an angle in rad") for v, n in
                  zip((x, y, z, roll, pitch, yaw), ("x", "y", "z", "roll", "pitch", "yaw"))]
         mt, _ = self._timing(moving_time, None)
         wp_mt, wp_at = self._timing(wp_moving_time, wp_accel_time)
-        wp_period = _checks.real_scalar(wp_period, "wp_period", lo=0.005, hi=mt,
+        wp_period = arguments.real_scalar(wp_period, "wp_period", lo=0.005, hi=mt, unit="s",
                                         hint="seconds between waypoints, e.g. 0.05")
         try:
             self._require_torque("move")
@@ -594,7 +597,7 @@ class Arm(Teaching):
                                  f"{', '.join(self.ids)}")
             sid = self.ids[joint]
         else:
-            sid = _checks.integer(joint, "joint", lo=0, hi=252)
+            sid = arguments.integer(joint, "joint", lo=0, hi=252)
             if sid not in self._name_of:
                 raise ValueError(f"servo {sid} is not one of this arm's servos (IDs "
                                  f"{', '.join(map(str, self.all_ids))})")
@@ -661,12 +664,6 @@ class Arm(Teaching):
         if exc_type is not None and not self._closed:
             self._halt()
         self.close()
-
-
-def _flag(value, name: str) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{name} must be True or False, not {_checks.show(value)}")
-    return bool(value)
 
 
 def _register_exit(arm: Arm):

@@ -29,7 +29,7 @@ from __future__ import annotations
 import numbers
 from typing import TYPE_CHECKING
 
-from .. import _checks
+from .. import arguments
 from ..dynamixel.control_table import XM430_W350
 
 if TYPE_CHECKING:
@@ -54,7 +54,7 @@ def _pwm_limit(value, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or \
             not float(value).is_integer():
         raise TypeError(f"{name} must be a whole number of PWM units (0..{PWM_MAX}, 885 = 100 %),"
-                        f" not {_checks.show(value)}")
+                        f" not {arguments.show(value)}")
     v = int(value)
     if not 0 <= v <= PWM_MAX:
         raise ValueError(f"{name} is {v}; Goal PWM takes 0..{PWM_MAX} (885 = 100 %): "
@@ -101,7 +101,7 @@ class Gripper:
         >>> arm.gripper.set_pressure(1.0); arm.gripper.effort   # doctest: +SKIP
         350
         """
-        self.pressure = _checks.real_scalar(pressure, "pressure", lo=0.0, hi=1.0,
+        self.pressure = arguments.real_scalar(pressure, "pressure", lo=0.0, hi=1.0,
                                             hint="0 is the lower PWM limit, 1 the upper")
 
     def grasp(self, delay: float = 1.0) -> None:
@@ -119,8 +119,8 @@ class Gripper:
     open = release
 
     def _push(self, direction: int, delay: float) -> None:
-        delay = _checks.real_scalar(delay, "delay", lo=0.0, hi=3600.0,
-                                    hint="seconds to wait for the fingers, e.g. 1.0")
+        delay = arguments.real_scalar(delay, "delay", lo=0.0, hi=3600.0, unit="s",
+                                      hint="how long to wait for the fingers, e.g. 1.0")
         arm = self._arm
         arm._require_torque("move the gripper")
         with arm._faults():

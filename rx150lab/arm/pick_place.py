@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import _checks
+from .. import arguments
 from .errors import MoveRefused
 from .safety import TABLE_MARGIN, arm_body
 
@@ -94,16 +94,16 @@ def pick_and_place(arm, pick, place, *, size: float = 0.04, block_yaw: float = 0
     returns the cube's centre after placing (the simulator's ``world.block_pose``), for the
     report. Returns a ``PickPlaceResult``; a refused move or a missed grasp stops the task with
     ``ok`` False (the arm then goes back to its sleep pose)."""
-    pick = _checks.real_array(pick, "pick", (3,), hint="the cube's centre (x, y, z) in m")
-    place = _checks.real_array(place, "place", [(2,), (3,)], hint="the target (x, y) in m")
+    pick = arguments.real_array(pick, "pick", (3,), "the cube's centre (x, y, z) in m")
+    place = arguments.real_array(place, "place", [(2,), (3,)], "the target (x, y) in m")
     g = arm.model.gripper
-    size = _checks.real_scalar(size, "size", lo=2 * (g.finger_min + 0.001),
+    size = arguments.real_scalar(size, "size", lo=2 * (g.finger_min + 0.001),
                                hi=2 * (g.finger_max - 0.002),
                                hint=f"the cube's edge in m: the fingers close to "
                                     f"{2 * g.finger_min * 1000:.0f} mm and open to "
                                     f"{2 * g.finger_max * 1000:.0f} mm")
     for name, v in (("block_yaw", block_yaw), ("approach", approach), ("drop", drop)):
-        _checks.real_scalar(v, name, lo=-10.0 if name == "block_yaw" else 0.0, hi=10.0)
+        arguments.real_scalar(v, name, lo=-10.0 if name == "block_yaw" else 0.0, hi=10.0)
     result = PickPlaceResult(False, target=(float(place[0]), float(place[1])))
     z_grip = grasp_height(size, float(pick[2]))
     z_up = z_grip + approach

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import _checks
+from .. import arguments
 from ..trajectory import Trajectory
 from . import safety
 from .errors import CollisionError, MoveRefused
@@ -68,12 +68,12 @@ class FollowStats:
 
 
 def _rate(rate_hz, name: str = "rate_hz") -> float:
-    return _checks.real_scalar(rate_hz, name, lo=1.0, hi=MAX_RATE_HZ,
+    return arguments.real_scalar(rate_hz, name, lo=1.0, hi=MAX_RATE_HZ, unit="Hz",
                                hint="samples per second, e.g. 100")
 
 
 def _duration(duration) -> float:
-    d = _checks.real_scalar(duration, "duration", lo=0.0, hi=MAX_DURATION_S, hint="seconds")
+    d = arguments.real_scalar(duration, "duration", lo=0.0, hi=MAX_DURATION_S, unit="s")
     if d <= 0:
         raise ValueError(f"duration is {d:g}; give a positive number of seconds")
     return d
@@ -188,7 +188,7 @@ class Teaching:
         if not isinstance(trajectory, Trajectory):
             raise TypeError(f"trajectory must be a rx150lab.trajectory.Trajectory (from record, "
                             f"joint_trajectory, polynomial_trajectory ...), not "
-                            f"{_checks.show(trajectory)}")
+                            f"{arguments.show(trajectory)}")
         n = self.model.n_joints
         if trajectory.n_joints != n:
             raise ValueError(f"trajectory has {trajectory.n_joints} joints; the arm has {n} "
@@ -222,7 +222,7 @@ class Teaching:
         from .core import Arm
 
         if not isinstance(leader, Arm):
-            raise TypeError(f"leader must be an Arm, not {_checks.show(leader)}")
+            raise TypeError(f"leader must be an Arm, not {arguments.show(leader)}")
         if leader is self:
             raise ValueError("an arm cannot follow itself: give the other arm as leader")
         duration, rate = _duration(duration), _rate(rate_hz)

@@ -34,9 +34,9 @@ import numpy as np
 from dynamixel_sdk.robotis_def import COMM_SUCCESS
 from numpy.typing import ArrayLike
 
+from .. import arguments
 from ..model import RX150, ArmModel
-from . import arguments
-from .arguments import Ids, ServoRef
+from . import servo_ids
 from .configuration import Configuration
 from .control_table import (
     EEPROM_LAST_ADDRESS,
@@ -52,6 +52,7 @@ from .control_table import (
     suggest_registers,
 )
 from .errors import (
+    ARGUMENT_ERRORS,
     ArgumentError,
     ArgumentTypeError,
     DynamixelError,
@@ -78,6 +79,7 @@ from .register_units import (
     si_unit,
 )
 from .scan import ScanHit, Scanning, ServoInfo
+from .servo_ids import Ids, ServoRef
 from .transactions import Transactions
 
 __all__ = [
@@ -122,7 +124,8 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         if not isinstance(model, ArmModel):
             raise ArgumentTypeError(f"model: {model!r} is not an ArmModel (such as RX150)")
         self.model = model
-        self.retries = arguments.integer(retries, "retries", *RETRIES)
+        self.retries = arguments.integer(retries, "retries", lo=RETRIES[0], hi=RETRIES[1],
+                                         errors=ARGUMENT_ERRORS)
         if isinstance(port, str):
             from .port import open_port
 
@@ -140,7 +143,7 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         self._sync_readers: dict[tuple, object] = {}
         self._sync_writers: dict[tuple, object] = {}
         self._valid_ids: dict[tuple, tuple[int, ...]] = {}
-        self._arm_ids = arguments.servo_ids(None, model)
+        self._arm_ids = servo_ids.servo_ids(None, model)
         if port.getBaudRate() != baud_rate:
             from .port import SDK_BAUD_RATES
 
@@ -163,7 +166,7 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
             hit = self._valid_ids.get(key)
             if hit is not None:
                 return hit
-        out = arguments.servo_ids(ids, self.model)
+        out = servo_ids.servo_ids(ids, self.model)
         if plain and len(self._valid_ids) < 256:
             self._valid_ids[key] = out
         return out
@@ -172,7 +175,7 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         """One servo ID, from an ID or a joint name ("shoulder" -> 2)."""
         if type(servo_id) is int and 0 <= servo_id <= MAX_ID:
             return servo_id
-        return arguments.servo_id(servo_id, self.model, what)
+        return servo_ids.servo_id(servo_id, self.model, what)
 
     def _forget(self, servo_id: int) -> None:
         """Drop what is cached about a servo (after a reboot, reset or ID change)."""
@@ -304,7 +307,7 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         if isinstance(register, Register):
             return
         if not isinstance(register, str):
-            raise ArgumentTypeError(f"register: {arguments.brief(register)} is not a register "
+            raise ArgumentTypeError(f"register: {arguments.show(register)} is not a register "
                                     f"name; give one such as 'present_position'")
         if register not in _KNOWN:
             raise UnknownRegister(servo_id, f"no servo register is called {register!r}."
@@ -388,7 +391,7 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
                 raise type(exc)(f"{servo_label(servo_id)}: {exc}") from None
         lo, hi = self._limit_range(servo_id, reg)
         if not lo <= raw <= hi:
-            shown = given or arguments.brief(raw, 30)
+            shown = given or arguments.show(raw, 30)
             raise ServoRangeError(
                 servo_id, f"{servo_label(servo_id)}: {shown} is outside {reg.name}'s allowed "
                           f"range {self._range_text(servo_id, reg, lo, hi)}; nothing was sent.")
@@ -483,8 +486,10 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
                    check_alert: bool = True) -> bytes:
         """``length`` raw bytes of the control table from ``address``, in one Read."""
         servo_id = self._sid(servo_id)
-        address = arguments.integer(address, "address", 0, TABLE_SIZE - 1)
-        length = arguments.integer(length, "length", 1, TABLE_SIZE - address)
+        address = arguments.integer(address, "address", lo=0, hi=TABLE_SIZE - 1,
+                                    errors=ARGUMENT_ERRORS)
+        length = arguments.integer(length, "length", lo=1, hi=TABLE_SIZE - address,
+                                   errors=ARGUMENT_ERRORS)
         what = f"{length} bytes at address {address}"
         data, _ = self._transact(servo_id, self._txrx(servo_id, "readTxRx", address, length),
                                  what=what, check_alert=check_alert,

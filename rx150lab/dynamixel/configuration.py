@@ -18,11 +18,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .. import units
-from . import arguments
-from .arguments import Ids, ServoRef
+from .. import arguments, units
 from .control_table import OPERATING_MODES, TIME_BASED_PROFILE_MAX_MS, DriveMode
-from .errors import ArgumentError, ServoAccessError, ServoRangeError, servo_label
+from .errors import ARGUMENT_ERRORS, ArgumentError, ServoAccessError, ServoRangeError, servo_label
+from .servo_ids import Ids, ServoRef
 
 __all__ = ["Configuration", "PROFILE_TYPES", "MAX_PROFILE_TIME"]
 
@@ -39,7 +38,7 @@ def _mode_number(mode: str | int) -> int:
             raise ArgumentError(f"mode: {mode!r} is not an operating mode; the modes are "
                                 f"{', '.join(OPERATING_MODES.values())}")
         return codes[0]
-    return arguments.integer(mode, "mode", 0, 255)
+    return arguments.integer(mode, "mode", lo=0, hi=255, errors=ARGUMENT_ERRORS)
 
 
 class Configuration:
@@ -150,11 +149,15 @@ class Configuration:
         >>> ServoBus("sim").set_profile(1, moving_time=1.0, accel_time=0.6)
         Traceback (most recent call last):
         ...
-        rx150lab.dynamixel.errors.ArgumentError: accel_time: 0.6 is outside the allowed range ...
+        rx150lab.dynamixel.errors.ArgumentError: accel_time = 0.6 s: accel_time must be ...
         """
-        moving_time = arguments.number(moving_time, "moving_time", 0.0, MAX_PROFILE_TIME, "s")
-        accel_time = arguments.number(accel_time, "accel_time", 0.0, moving_time / 2 + 1e-9,
-                                      f"s (at most half of moving_time={moving_time:g} s)")
+        moving_time = arguments.real_scalar(moving_time, "moving_time", lo=0.0,
+                                            hi=MAX_PROFILE_TIME, unit="s",
+                                            errors=ARGUMENT_ERRORS)
+        accel_time = arguments.real_scalar(accel_time, "accel_time", lo=0.0,
+                                           hi=moving_time / 2 + 1e-9, unit="s",
+                                           hint=f"at most half of moving_time={moving_time:g} s",
+                                           errors=ARGUMENT_ERRORS)
         ids = self._ids(ids)
         self._require_profile_type(ids, time_based=True)
         self.sync_write(ids, "profile_acceleration", units.seconds_to_profile_ms(accel_time))
@@ -163,8 +166,10 @@ class Configuration:
     def set_velocity_profile(self, ids: Ids, velocity: float, acceleration: float = 0.0) -> None:
         """Velocity-based profile: move at up to ``velocity`` rad/s with ``acceleration`` rad/s²
         ramps (0 = no limit; velocity 0 = a step, as fast as the servo can)."""
-        velocity = arguments.number(velocity, "velocity", 0.0, 1e4, "rad/s")
-        acceleration = arguments.number(acceleration, "acceleration", 0.0, 1e6, "rad/s²")
+        velocity = arguments.real_scalar(velocity, "velocity", lo=0.0, hi=1e4, unit="rad/s",
+                                         errors=ARGUMENT_ERRORS)
+        acceleration = arguments.real_scalar(acceleration, "acceleration", lo=0.0, hi=1e6,
+                                             unit="rad/s²", errors=ARGUMENT_ERRORS)
         ids = self._ids(ids)
         self._require_profile_type(ids, time_based=False)
         self.sync_write(ids, "profile_acceleration", acceleration, si=True)

@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+from ..arguments import Errors
 from ..model import RX150
 
 __all__ = [
@@ -25,6 +26,7 @@ __all__ = [
     "ServoHardwareError",
     "ServoIdTaken",
     "UnknownRegister",
+    "ARGUMENT_ERRORS",
     "servo_label",
     "hardware_error_names",
     "hardware_error_message",
@@ -55,6 +57,10 @@ class ArgumentError(DynamixelError, ValueError):
 class ArgumentTypeError(DynamixelError, TypeError):
     """An argument of the wrong type (a string where servo IDs go, a float ID...), refused
     before anything was sent. Also a TypeError."""
+
+
+#: What the argument checks raise in the bus layer (``rx150lab.arguments``' ``errors=``)
+ARGUMENT_ERRORS = Errors(ArgumentTypeError, ArgumentError)
 
 
 class PortError(DynamixelError):

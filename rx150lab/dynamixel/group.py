@@ -20,8 +20,7 @@ import numpy as np
 from dynamixel_sdk.robotis_def import COMM_RX_CORRUPT, COMM_SUCCESS
 from numpy.typing import ArrayLike
 
-from . import arguments
-from .arguments import Ids, ServoRef
+from . import servo_ids
 from .control_table import Register
 from .errors import (
     ArgumentError,
@@ -32,6 +31,7 @@ from .errors import (
 )
 from .protocol import BROADCAST_ID, ERROR_MASK, STATUS_OVERHEAD
 from .register_units import decode
+from .servo_ids import Ids, ServoRef
 
 __all__ = ["GroupTransfers"]
 
@@ -214,7 +214,7 @@ class GroupTransfers:
     def _sync_write(self, ids: Ids, register: str | Register, values: ArrayLike, si: bool,
                     what: str) -> None:
         ids = self._ids(ids)
-        values = arguments.per_servo_values(values, ids, what)
+        values = servo_ids.per_servo_values(values, ids, what)
         self._precheck(ids, register, values, si)
         regs = self._group_registers(ids, register)
         raws = self._raw_values(ids, regs, values, si)
@@ -286,7 +286,7 @@ class GroupTransfers:
             if not isinstance(item, (tuple, list)) or len(item) != 2:
                 raise ArgumentTypeError(f"items: {item!r} is not a (servo ID, register name) "
                                         f"pair")
-            pairs.append((arguments.servo_id(item[0], self.model, "items"), item[1]))
+            pairs.append((servo_ids.servo_id(item[0], self.model, "items"), item[1]))
         ids = [sid for sid, _ in pairs]
         if len(set(ids)) != len(ids):
             twice = next(i for i in ids if ids.count(i) > 1)

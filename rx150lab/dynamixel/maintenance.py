@@ -15,10 +15,11 @@ import time
 
 from dynamixel_sdk.robotis_def import COMM_SUCCESS
 
-from . import arguments
-from .arguments import ServoRef
+from .. import arguments
+from . import servo_ids
 from .control_table import BAUD_RATES, FACTORY_BAUD_RATE, FACTORY_ID, TABLES, XM430_W350
 from .errors import (
+    ARGUMENT_ERRORS,
     ArgumentError,
     ServoCommunicationError,
     ServoIdTaken,
@@ -28,6 +29,7 @@ from .errors import (
 )
 from .protocol import FACTORY_RESET_KEEP
 from .register_units import si_to_register
+from .servo_ids import ServoRef
 from .transactions import fmt_baud
 
 __all__ = ["Maintenance", "FACTORY_RESET_OPTIONS", "REBOOT_TIMEOUT"]
@@ -63,7 +65,9 @@ class Maintenance:
         >>> ServoBus("sim").reboot(2)
         """
         servo_id = self._sid(servo_id)
-        timeout = arguments.number(timeout, "timeout", *REBOOT_TIMEOUT, "s")
+        lo, hi = REBOOT_TIMEOUT
+        timeout = arguments.real_scalar(timeout, "timeout", lo=lo, hi=hi, unit="s",
+                                        errors=ARGUMENT_ERRORS)
         self._transact(servo_id, self._txrx(servo_id, "reboot"), what="reboot",
                        check_alert=False)
         self._forget(servo_id)
@@ -118,7 +122,7 @@ class Maintenance:
         old_id = self._sid(old_id, "old_id")
         if isinstance(new_id, str):
             raise ArgumentError(f"new_id: {new_id!r}; give the new ID as a number 0-252")
-        new_id = arguments.servo_id(new_id, self.model, "new_id")
+        new_id = servo_ids.servo_id(new_id, self.model, "new_id")
         if new_id == old_id:
             self.ping(old_id)   # nothing to change, but the servo must be there
             return

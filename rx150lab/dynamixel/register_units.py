@@ -31,10 +31,10 @@ from functools import cache
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import units
-from .arguments import brief
+from .. import arguments, units
+from ..arguments import show
 from .control_table import BAUD_RATES, Register, register_named
-from .errors import ArgumentError, ArgumentTypeError
+from .errors import ARGUMENT_ERRORS, ArgumentError, ArgumentTypeError
 
 __all__ = [
     "Conversion",
@@ -178,7 +178,7 @@ def si_to_register(register: str | Register, value: float, *, time_based: bool =
     >>> si_to_register("goal_position", float("nan"))
     Traceback (most recent call last):
     ...
-    rx150lab.dynamixel.errors.ArgumentError: goal_position: nan is not a finite number; ...
+    rx150lab.dynamixel.errors.ArgumentError: goal_position = nan: goal_position must be ...
     """
     reg = _register(register)
     c = _conversion_of(reg.unit, bool(time_based))
@@ -199,13 +199,7 @@ def si_to_register(register: str | Register, value: float, *, time_based: bool =
 
 
 def _finite(reg: Register, value, unit: str) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise ArgumentTypeError(f"{reg.name}: {brief(value)} is not a number; give a value in "
-                                f"{unit}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ArgumentError(f"{reg.name}: {x!r} is not a finite number; give a value in {unit}")
-    return x
+    return arguments.real_scalar(value, reg.name, f"a value in {unit}", errors=ARGUMENT_ERRORS)
 
 
 def si_units_text(reg: Register) -> str:
@@ -229,7 +223,7 @@ def check_form(reg: Register, value: object, si: bool) -> float | int:
     >>> check_form(register_named("goal_position"), float("inf"), si=True)
     Traceback (most recent call last):
     ...
-    rx150lab.dynamixel.errors.ArgumentError: goal_position: inf is not a finite number; ...
+    rx150lab.dynamixel.errors.ArgumentError: goal_position = inf: goal_position must be ...
     """
     if si and reg.unit not in NO_SI_UNIT:
         if reg.unit == "baud code":
@@ -253,10 +247,10 @@ def as_register_int(reg: Register, value: object) -> int:
     if isinstance(value, numbers.Real) and math.isfinite(value) and float(value).is_integer():
         return int(value)
     if isinstance(value, numbers.Real):
-        raise ArgumentError(f"{reg.name}: {brief(value)} is not an integer register value; "
+        raise ArgumentError(f"{reg.name}: {show(value)} is not an integer register value; "
                             f"register values are integers in register units ({reg.unit}); pass "
                             f"si=True to give an SI value")
-    raise ArgumentTypeError(f"{reg.name}: {brief(value)} is not a number; register values are "
+    raise ArgumentTypeError(f"{reg.name}: {show(value)} is not a number; register values are "
                             f"integers in register units ({reg.unit})")
 
 

@@ -25,11 +25,12 @@ from dynamixel_sdk.protocol2_packet_handler import (
 )
 from dynamixel_sdk.robotis_def import COMM_SUCCESS, INST_PING
 
-from . import arguments
-from .arguments import Ids, ServoRef
+from .. import arguments
+from . import servo_ids
 from .control_table import BAUD_RATES, table_for
-from .errors import ArgumentError, ArgumentTypeError, ServoError, servo_label
+from .errors import ARGUMENT_ERRORS, ArgumentError, ArgumentTypeError, ServoError, servo_label
 from .protocol import ALERT, MAX_ID, STATUS_OVERHEAD
+from .servo_ids import Ids, ServoRef
 from .transactions import fmt_baud
 
 __all__ = ["ServoInfo", "ScanHit", "Scanning", "SCAN_TIMEOUT_MS", "SCAN_RETRIES"]
@@ -161,11 +162,14 @@ class Scanning:
         rx150lab.dynamixel.errors.ArgumentTypeError: ids: '1-6' is a string, not servo IDs; ...
         """
         id_list = list(range(MAX_ID + 1)) if ids is None else list(
-            arguments.servo_ids(ids, self.model))
+            servo_ids.servo_ids(ids, self.model))
         bauds = self._scan_bauds(baud_rates)
         if timeout_ms is not None:
-            timeout_ms = arguments.number(timeout_ms, "timeout_ms", *SCAN_TIMEOUT_MS, "ms")
-        retries = arguments.integer(retries, "retries", *SCAN_RETRIES)
+            lo, hi = SCAN_TIMEOUT_MS
+            timeout_ms = arguments.real_scalar(timeout_ms, "timeout_ms", lo=lo, hi=hi, unit="ms",
+                                               errors=ARGUMENT_ERRORS)
+        retries = arguments.integer(retries, "retries", lo=SCAN_RETRIES[0], hi=SCAN_RETRIES[1],
+                                    errors=ARGUMENT_ERRORS)
         if progress is not None and not callable(progress):
             raise ArgumentTypeError(f"progress: {progress!r} is not callable; give a function "
                                     f"progress(done, total, baud_rate, found) or None")

@@ -45,7 +45,7 @@ from collections.abc import Iterable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import _checks
+from .. import arguments
 from ._rx150 import _HOME, MAX_REACH, parse_q0, parse_target, tolerance
 from .closed_form import _solve_pose, analytic, analytic_batch
 from .damped_least_squares import NUMERIC_OPTIONS, numeric
@@ -73,7 +73,7 @@ METHODS = {"auto": (), "analytic": (), "numeric": NUMERIC_OPTIONS, "slsqp": THES
 def _check_options(method, options: dict) -> None:
     if method == "auto" and not options:
         return   # the common call: nothing to check
-    _checks.choice(method, "method", tuple(METHODS))
+    arguments.choice(method, "method", tuple(METHODS))
     unknown = sorted(set(options) - set(METHODS[method]))
     if unknown:
         takes = "; ".join(
@@ -146,7 +146,7 @@ def solve_path(targets: Iterable, q0: ArrayLike | None = None, method: str = "au
                             if k not in ("tol_position", "tol_orientation")})
     if targets is None or isinstance(targets, (str, bytes, dict)):
         raise TypeError(f"targets must be a sequence of positions or poses; got "
-                        f"{_checks.show(targets)}")
+                        f"{arguments.show(targets)}")
     if np.shape(targets) in ((3,), (4, 4)):
         raise ValueError("targets is a single target; solve_path takes a sequence of them: use "
                          "solve(target) or solve_path([target])")
@@ -154,7 +154,7 @@ def solve_path(targets: Iterable, q0: ArrayLike | None = None, method: str = "au
         items = list(targets)
     except TypeError:
         raise TypeError(f"targets must be a sequence of positions or poses; got "
-                        f"{_checks.show(targets)}") from None
+                        f"{arguments.show(targets)}") from None
     out, q = [], q0
     for i, t in enumerate(items):
         try:

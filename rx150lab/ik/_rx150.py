@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .. import _checks
+from .. import arguments
 from ..kinematics import _fk_math, chain_lengths
 from ..model import RX150
 
@@ -126,17 +126,17 @@ def parse_target(target, name: str = "target"):
     if type(target) is np.ndarray and target.dtype.kind == "f" and target.shape == (4, 4):
         T = target
     else:
-        T = _checks.real_array(target, name, [(3,), (4, 4)],
+        T = arguments.real_array(target, name, [(3,), (4, 4)],
                                hint="give an (x, y, z) position in metres or a 4x4 pose, e.g. "
                                     "kinematics.pose_5dof(x, y, z, pitch)")
     if T.shape == (3,):
         p = tuple(T.tolist())
     else:
-        rows = _checks.pose_rows(T, name)
+        rows = arguments.pose_rows(T, name)
         p = (rows[0][3], rows[1][3], rows[2][3])
     if not (-MAX_COORDINATE <= p[0] <= MAX_COORDINATE and -MAX_COORDINATE <= p[1]
             <= MAX_COORDINATE and -MAX_COORDINATE <= p[2] <= MAX_COORDINATE):
-        raise ValueError(f"{name} position {_checks.show(list(p))} is more than "
+        raise ValueError(f"{name} position {arguments.show(list(p))} is more than "
                          f"{MAX_COORDINATE:g} m from the base: positions are in metres (did you "
                          f"give millimetres?)")
     if T.shape == (3,):
@@ -154,16 +154,14 @@ def parse_q0(q0, n: int = 5, name: str = "q0"):
         total = sum(q)
         if total - total == 0.0:
             return tuple(q)
-    q = _checks.real_array(q0, name, (n,),
-                           hint=f"{name} is the start (and reference) configuration: the {n} "
-                                f"joint angles in rad, or None for the home pose")
+    q = arguments.real_array(q0, name, (n,),
+                             f"{n} joint angles in rad",
+                             hint=f"{name} is the start (and reference) configuration, or None "
+                                  f"for the home pose")
     return tuple(q.tolist())
 
 
 def tolerance(value, name: str) -> float:
     """A success threshold: finite, at least 1e-12 (double precision cannot do better)."""
-    v = _checks.real_scalar(value, name)
-    if not v >= 1e-12:
-        raise ValueError(f"{name} is {v:g}; it must be at least 1e-12 (double precision cannot "
-                         f"confirm less)")
-    return v
+    return arguments.real_scalar(value, name, lo=1e-12,
+                                 hint="double precision cannot confirm less")

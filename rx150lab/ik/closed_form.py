@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import _checks
+from .. import arguments
 from ..model import RX150
 from ._rx150 import (
     _C_TOL,
@@ -237,9 +237,9 @@ def analytic(position: ArrayLike, pitch: float, roll: float = 0.0) -> list[np.nd
     kind, p = parse_target(position, "position")[:2]
     if kind != "position":
         raise ValueError("position must be (x, y, z) in metres; for a 4x4 pose use solve(T)")
-    pitch = _checks.real_scalar(pitch, "pitch", hint="the gripper's pitch in rad (positive "
-                                "points it down)")
-    roll = _checks.real_scalar(roll, "roll", hint="the gripper's roll in rad")
+    pitch = arguments.real_scalar(pitch, "pitch", "the gripper's pitch in rad (positive "
+                                  "points it down)")
+    roll = arguments.real_scalar(roll, "roll", "the gripper's roll in rad")
     return _analytic(p, pitch, roll, None)
 
 
@@ -271,14 +271,14 @@ def analytic_batch(positions: ArrayLike, pitch: ArrayLike, roll: ArrayLike = 0.0
     >>> ok.tolist(), q.shape
     ([True, False], (2, 5))
     """
-    P = _checks.real_array(positions, "positions", (-1, 3),
-                           hint="one (x, y, z) row per target, in metres")
-    _checks.choice(elbow, "elbow", ("up", "down"))
-    _checks.choice(waist, "waist", ("front", "back"))
+    P = arguments.real_array(positions, "positions", (-1, 3),
+                           what="one (x, y, z) row per target, in metres")
+    arguments.choice(elbow, "elbow", ("up", "down"))
+    arguments.choice(waist, "waist", ("front", "back"))
     n = P.shape[0]
-    s = _checks.real_array(pitch, "pitch", [(), (n,)], hint=f"one pitch (rad) or {n}, one per "
-                           f"position")
-    roll = _checks.real_array(roll, "roll", [(), (n,)], hint=f"one roll (rad) or {n}")
+    s = arguments.real_array(pitch, "pitch", [(), (n,)], f"one pitch (rad) or {n}, one per "
+                             f"position")
+    roll = arguments.real_array(roll, "roll", [(), (n,)], f"one roll (rad) or {n}")
     if np.abs(P).max(initial=0.0) > 1e3:
         raise ValueError("positions are in metres; some are more than 1000 m from the base (did "
                          "you give millimetres?)")

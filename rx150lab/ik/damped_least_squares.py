@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import _checks
+from .. import arguments
 from ..kinematics import DHChain
 from ..model import RX150
 from ._rx150 import _TWO_PI, parse_q0, parse_target, tolerance
@@ -52,8 +52,8 @@ def _user_evaluator(fk: Callable, n: int, jacobian: Callable | None):
             out = f(q)
         except Exception as exc:   # the user's code: say whose error it is
             raise ValueError(f"your {name} raised {type(exc).__name__} at q = "
-                             f"{_checks.show(q.tolist())}: {exc}") from exc
-        return _checks.real_array(out, f"{name}(q)", shape,
+                             f"{arguments.show(q.tolist())}: {exc}") from exc
+        return arguments.real_array(out, f"{name}(q)", shape,
                                   hint=f"{name} must return a {shape[0]}x{shape[1]} array of "
                                        f"finite numbers for {n} joint angles")
 
@@ -110,8 +110,8 @@ def _damped_step(J, e, lam, q, lower, upper):
 def _limits(lower, upper, n: int):
     if lower is None and upper is None and n == 5:
         return RX150.lower, RX150.upper
-    lo = np.full(n, -math.pi) if lower is None else _checks.real_array(lower, "lower", (n,))
-    hi = np.full(n, math.pi) if upper is None else _checks.real_array(upper, "upper", (n,))
+    lo = np.full(n, -math.pi) if lower is None else arguments.real_array(lower, "lower", (n,))
+    hi = np.full(n, math.pi) if upper is None else arguments.real_array(upper, "upper", (n,))
     if not np.all(lo <= hi):
         i = int(np.argmin(hi - lo))
         raise ValueError(f"lower[{i}] = {lo[i]:g} is above upper[{i}] = {hi[i]:g}: give each "
@@ -165,11 +165,11 @@ def numeric(target: ArrayLike, q0: ArrayLike | None = None, *,
     lower, upper = _limits(lower, upper, n)
     tol_position = tolerance(tol_position, "tol_position")
     tol_orientation = tolerance(tol_orientation, "tol_orientation")
-    max_iterations = _checks.integer(max_iterations, "max_iterations", lo=1, hi=100_000)
-    restarts = _checks.integer(restarts, "restarts", lo=0, hi=100_000)
-    seed = _checks.integer(seed, "seed", lo=0)
-    orientation_scale = _checks.positive(orientation_scale, "orientation_scale")
-    time_limit = _checks.positive(time_limit, "time_limit")
+    max_iterations = arguments.integer(max_iterations, "max_iterations", lo=1, hi=100_000)
+    restarts = arguments.integer(restarts, "restarts", lo=0, hi=100_000)
+    seed = arguments.integer(seed, "seed", lo=0)
+    orientation_scale = arguments.positive(orientation_scale, "orientation_scale")
+    time_limit = arguments.positive(time_limit, "time_limit")
     parsed = parse_target(target)
     position_only = parsed[0] == "position"
     pt = np.array(parsed[1])

@@ -11,7 +11,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import _checks
+from .. import arguments
 from ..kinematics import _fk_math
 from ..kinematics import jacobian as _jacobian
 from ..model import RX150
@@ -64,11 +64,11 @@ def thesis_slsqp(position: ArrayLike, q0: ArrayLike, Q: ArrayLike | None = None,
     """
     from scipy.optimize import minimize
 
-    pt = _checks.real_array(position, "position", (3,),
+    pt = arguments.real_array(position, "position", (3,), "a position in m",
                             hint="the thesis's method solves positions only: (x, y, z) in m")
     if np.abs(pt).max() > MAX_COORDINATE:
-        raise ValueError(f"position {_checks.show(pt.tolist())} is more than {MAX_COORDINATE:g} m "
-                         f"from the base: positions are in metres")
+        raise ValueError(f"position {arguments.show(pt.tolist())} is more than "
+                         f"{MAX_COORDINATE:g} m from the base: positions are in metres")
     if fk is None and jacobian is not None:
         raise ValueError("jacobian needs the fk it belongs to: thesis_slsqp(..., fk=f, "
                          "jacobian=J)")
@@ -80,37 +80,37 @@ def thesis_slsqp(position: ArrayLike, q0: ArrayLike, Q: ArrayLike | None = None,
         raise TypeError(f"q0 is None: the thesis's method needs a start configuration ({n} joint "
                         f"angles in rad), e.g. the previous solution or RX150.home")
     q0 = np.array(parse_q0(q0, n))
-    Qm = np.eye(3) if Q is None else _checks.real_array(Q, "Q", (3, 3))
+    Qm = np.eye(3) if Q is None else arguments.real_array(Q, "Q", (3, 3))
     if (not np.allclose(Qm, Qm.T, atol=1e-12)
             or np.linalg.eigvalsh(0.5 * (Qm + Qm.T)).min() < -1e-12):
         raise ValueError(f"Q must be a symmetric positive semi-definite 3x3 weight (e.g. "
-                         f"np.diag([1, 1, 4])); got {_checks.show(Qm.tolist())}")
+                         f"np.diag([1, 1, 4])); got {arguments.show(Qm.tolist())}")
     if np.abs(Qm).max() > 1e6:
         raise ValueError("Q's entries must be at most 1e6 (only their ratios matter)")
-    lam = _checks.real_scalar(regularization, "regularization", lo=0.0, hi=1e6,
+    lam = arguments.real_scalar(regularization, "regularization", lo=0.0, hi=1e6,
                               hint="λ‖q − q0‖² keeps answers near q0; 1e-3 is already strong")
-    _checks.choice(gradient, "gradient", ("analytic", "fd"))
+    arguments.choice(gradient, "gradient", ("analytic", "fd"))
     use_grad = gradient == "analytic"
     if use_grad and fk is not None and jacobian is None:
         raise ValueError("gradient='analytic' with your own fk needs a jacobian callable too "
                          "(or gradient='fd')")
-    ftol = _checks.positive(ftol, "ftol")
-    maxiter = _checks.integer(maxiter, "maxiter", lo=1, hi=100_000)
+    ftol = arguments.positive(ftol, "ftol")
+    maxiter = arguments.integer(maxiter, "maxiter", lo=1, hi=100_000)
     tol_position = tolerance(tol_position, "tol_position")
-    time_limit = _checks.positive(time_limit, "time_limit")
+    time_limit = arguments.positive(time_limit, "time_limit")
     if fk is None:
         pos, pj = _rx150_position, _rx150_position_and_jacobian
         lo_d, hi_d = RX150.lower, RX150.upper
     else:
         def pos(q):
-            return _checks.real_array(fk(q), "fk(q)", (4, 4), hint="fk must return a 4x4 "
+            return arguments.real_array(fk(q), "fk(q)", (4, 4), hint="fk must return a 4x4 "
                                       "pose of finite numbers")[:3, 3]
 
         def pj(q):
-            return pos(q), _checks.real_array(jacobian(q), "jacobian(q)", (6, n))[:3]
+            return pos(q), arguments.real_array(jacobian(q), "jacobian(q)", (6, n))[:3]
         lo_d, hi_d = np.full(n, -math.pi), np.full(n, math.pi)
-    lo = lo_d if lower is None else _checks.real_array(lower, "lower", (n,))
-    hi = hi_d if upper is None else _checks.real_array(upper, "upper", (n,))
+    lo = lo_d if lower is None else arguments.real_array(lower, "lower", (n,))
+    hi = hi_d if upper is None else arguments.real_array(upper, "upper", (n,))
     if not np.all(lo <= hi):
         raise ValueError("every lower limit must be at most its upper limit")
     deadline = time.monotonic() + time_limit

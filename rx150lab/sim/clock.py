@@ -16,7 +16,7 @@ import numbers
 import time
 from typing import Protocol, runtime_checkable
 
-from ._args import real
+from .. import arguments
 
 __all__ = ["Clock", "WallClock", "ManualClock", "as_clock", "MAX_SPEED"]
 
@@ -81,21 +81,21 @@ class ManualClock:
     """
 
     def __init__(self, t: float = 0.0):
-        self._t = real("t", t, unit="seconds")
+        self._t = arguments.real_scalar(t, "t", unit="s")
 
     def now(self) -> float:
         return self._t
 
     def advance(self, dt: float) -> None:
         """Move the clock forward by ``dt`` seconds."""
-        step = real("dt", dt, unit="seconds")
+        step = arguments.real_scalar(dt, "dt", unit="s")
         if step < 0:
             raise ValueError(f"a clock cannot go back: advance(dt={dt!r}) needs dt >= 0")
         self._t += step
 
     def set(self, t: float) -> None:
         """Move the clock forward to ``t`` seconds."""
-        target = real("t", t, unit="seconds")
+        target = arguments.real_scalar(t, "t", unit="s")
         if target < self._t:
             raise ValueError(f"a clock cannot go back: set(t={t!r}) is before now "
                              f"({self._t:g} s); use a later time or a new ManualClock")

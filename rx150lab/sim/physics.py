@@ -28,10 +28,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from .. import arguments
 from ..kinematics import planar_points
 from ..model import RX150, ArmModel
 from ..units import RAD_PER_TICK
-from . import _args
 from .body import ArmBody
 from .clock import as_clock
 from .motion import sign
@@ -77,18 +77,19 @@ def table_collision(q, base_pose: np.ndarray | None = None,
     """
     q = _angles(q, 5)
     if base_pose is not None:
-        base_pose = _args.rigid_transform("base_pose", base_pose)
+        base_pose = arguments.pose_matrix(base_pose, "base_pose")
     body = _body(RX150)
     if finger_m is None:
         finger_m = body.finger_max
-    finger_m = _args.real("finger_m", finger_m, lo=body.finger_min, hi=body.finger_max, unit="m")
+    finger_m = arguments.real_scalar(finger_m, "finger_m", lo=body.finger_min, hi=body.finger_max,
+                                     unit="m")
     return _below_table(body.pose(q, finger_m), base_pose) is not None
 
 
 def _angles(q, n: int) -> list[float]:
     """Joint angles checked (n finite numbers) and brought into [-π, π): the geometry is periodic,
     and sums of huge angles would overflow."""
-    a = _args.vector("q", q, n)
+    a = arguments.real_array(q, "q", (n,), f"{n} joint angles in rad")
     return (np.remainder(a + math.pi, 2 * math.pi) - math.pi).tolist()
 
 
@@ -181,7 +182,7 @@ class SimArm:
         self._base_pose = np.eye(4)
         self._base_identity = True
         if base_pose is not None:
-            self._base_pose = _args.rigid_transform("base_pose", base_pose)
+            self._base_pose = arguments.pose_matrix(base_pose, "base_pose")
             self._base_identity = bool(np.array_equal(self._base_pose, np.eye(4)))
         self._collision: Callable[[np.ndarray], bool] | None = None
         self._table = True
@@ -215,7 +216,7 @@ class SimArm:
     def base_pose(self, pose) -> None:
         if pose is None:
             return
-        pose = _args.rigid_transform("base_pose", pose)
+        pose = arguments.pose_matrix(pose, "base_pose")
         if self.world is not None:
             self.world._check_base_pose(pose, self)
         self.update(self.clock.now())
@@ -231,7 +232,7 @@ class SimArm:
 
     @collision.setter
     def collision(self, fn: Callable[[np.ndarray], bool] | None) -> None:
-        fn = _args.callback("collision", fn, "collision(q) -> bool")
+        fn = arguments.function(fn, "collision", "collision(q) -> bool")
         self.update(self.clock.now())
         self._collision, self._colliding = fn, None
 
@@ -242,7 +243,7 @@ class SimArm:
 
     @table.setter
     def table(self, on: bool) -> None:
-        on = _args.flag("table", on)
+        on = arguments.flag(on, "table")
         self.update(self.clock.now())
         self._table, self._colliding = on, None
 
@@ -253,7 +254,7 @@ class SimArm:
 
     @base_column.setter
     def base_column(self, on: bool) -> None:
-        on = _args.flag("base_column", on)
+        on = arguments.flag(on, "base_column")
         self.update(self.clock.now())
         self._base_column, self._colliding = on, None
 
@@ -278,7 +279,7 @@ class SimArm:
 
     @payload_kg.setter
     def payload_kg(self, kg: float) -> None:
-        kg = _args.real("payload_kg", kg, lo=0.0, hi=MAX_PAYLOAD_KG, unit="kg")
+        kg = arguments.real_scalar(kg, "payload_kg", lo=0.0, hi=MAX_PAYLOAD_KG, unit="kg")
         self.update(self.clock.now())
         self._payload_kg = kg
 
@@ -307,7 +308,8 @@ class SimArm:
 
     def move_by_hand(self, q) -> None:
         """Put the arm joints at ``q`` (rad, 5 values) by hand; every servo must have torque off."""
-        q = _args.vector("q", q, self.model.n_joints)
+        n = self.model.n_joints
+        q = arguments.real_array(q, "q", (n,), f"{n} joint angles in rad")
         self._check_hands_free()
         self.update(self.clock.now())
         self._hand = None

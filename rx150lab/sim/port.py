@@ -20,8 +20,9 @@ from collections import deque
 
 import dynamixel_sdk as sdk
 
-from . import _args
+from .. import arguments
 from .clock import speed_of
+from .registers import as_bytes
 from .wire import BITS_PER_BYTE
 
 __all__ = ["SimPortHandler"]
@@ -68,7 +69,7 @@ class SimPortHandler(sdk.PortHandler):
             raise TypeError(f"port_name must be a str, got {port_name!r}")
         super().__init__(port_name)
         self.bus = bus
-        self.pace_wire = _args.flag("pace_wire", pace_wire)
+        self.pace_wire = arguments.flag(pace_wire, "pace_wire")
         self._speed = speed_of(getattr(bus, "clock", None))
         self._rx: deque[_Pending] = deque()
         self._lock = threading.Lock()
@@ -121,7 +122,7 @@ class SimPortHandler(sdk.PortHandler):
 
     def readPort(self, length: int) -> bytes:  # noqa: N802
         if type(length) is not int:
-            length = _args.integer("length", length)
+            length = arguments.integer(length, "length")
         if not self.is_open:
             return b""
         now = time.monotonic() if self.pace_wire else 0.0  # unpaced replies are all there
@@ -141,7 +142,7 @@ class SimPortHandler(sdk.PortHandler):
         return out
 
     def writePort(self, packet) -> int:  # noqa: N802
-        data = _args.data("packet", packet)
+        data = as_bytes(packet, "packet")
         if not self.is_open:
             return 0
         self.tx_bytes += len(data)
@@ -193,9 +194,9 @@ class SimPortHandler(sdk.PortHandler):
         >>> sdk.PacketHandler(2.0).ping(port, 1)[1] == sdk.COMM_RX_CORRUPT
         True
         """
-        counts = {"drop": _args.integer("drop_replies", drop_replies, 0, None),
-                  "corrupt": _args.integer("corrupt_replies", corrupt_replies, 0, None),
-                  "truncate": _args.integer("truncate_replies", truncate_replies, 0, None)}
+        counts = {"drop": arguments.integer(drop_replies, "drop_replies", lo=0),
+                  "corrupt": arguments.integer(corrupt_replies, "corrupt_replies", lo=0),
+                  "truncate": arguments.integer(truncate_replies, "truncate_replies", lo=0)}
         with self._lock:
             for kind, n in counts.items():
                 self._faults[kind] += n

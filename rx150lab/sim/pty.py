@@ -38,7 +38,7 @@ import time
 import tty
 import weakref
 
-from . import _args
+from .. import arguments
 from .clock import speed_of
 from .wire import BITS_PER_BYTE
 
@@ -66,7 +66,7 @@ def read_baud_rate(fd: int) -> int | None:
     115200
     >>> os.close(master); os.close(slave)
     """
-    fd = _args.integer("fd", fd, 0, None, "a file descriptor")
+    fd = arguments.integer(fd, "fd", "a file descriptor", lo=0)
     if _TCGETS2 is not None:
         try:
             buf = fcntl.ioctl(fd, _TCGETS2, bytes(_TERMIOS2.size))
@@ -106,7 +106,7 @@ class PtyServer:
             raise TypeError(f"bus must be a simulated bus (a SimBus, e.g. simulated_rx150()), got "
                             f"{type(bus).__name__} {bus!r}")
         self.bus = bus
-        self.pace_wire = _args.flag("pace_wire", pace_wire)
+        self.pace_wire = arguments.flag(pace_wire, "pace_wire")
         self._speed = speed_of(getattr(bus, "clock", None))  # a faster clock: a faster wire
         self.baud_rate = DEFAULT_BAUD_RATE
         self.errors: list[BaseException] = []

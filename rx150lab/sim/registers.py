@@ -30,7 +30,7 @@ from ..dynamixel.control_table import (
 )
 
 __all__ = ["RegisterFile", "RESULT_FAIL", "INSTRUCTION", "CRC", "DATA_RANGE", "DATA_LENGTH",
-           "DATA_LIMIT", "ACCESS", "GOALS"]
+           "DATA_LIMIT", "ACCESS", "GOALS", "as_bytes"]
 
 # Error numbers as plain ints (status packets carry them; IntEnum reprs would leak into results)
 RESULT_FAIL, INSTRUCTION, CRC, DATA_RANGE, DATA_LENGTH, DATA_LIMIT, ACCESS = (
@@ -62,6 +62,25 @@ INDIRECT_DATA_START = min(data0 for _a, data0, _n in INDIRECT_RANGES)
 
 
 @functools.cache
+def as_bytes(value, name: str) -> bytes:
+    """Bytes for the wire or the table: bytes, bytearray, memoryview or a list of ints 0-255
+    (what the SDK passes), or a TypeError/ValueError naming ``name``."""
+    if type(value) is list:  # what the SDK passes: bytes() checks each int is 0-255
+        try:
+            return bytes(value)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} must hold ints 0-255 ({exc})") from None
+    if isinstance(value, (bytes, bytearray, memoryview)):
+        return bytes(value)
+    if isinstance(value, str) or not hasattr(value, "__iter__"):
+        raise TypeError(f"{name} must be bytes (or a list of ints 0-255), got "
+                        f"{type(value).__name__} {value!r:.60}")
+    try:
+        return bytes(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must hold ints 0-255 ({exc})") from None
+
+
 def _limit_refs(limit_by: tuple[str, str]) -> tuple[tuple[int, str], tuple[int, str]]:
     """("-pwm_limit", "pwm_limit") -> ((-1, "pwm_limit"), (1, "pwm_limit"))."""
     lo, hi = ((-1 if r.startswith("-") else 1, r.lstrip("-")) for r in limit_by)

@@ -9,10 +9,10 @@ leaves them, on a bus, optionally with their EEPROM kept in a file.
 
 from __future__ import annotations
 
+from .. import arguments
 from ..dynamixel import protocol as P
 from ..dynamixel.control_table import BAUD_RATES
 from ..model import RX150, ArmModel
-from . import _args
 from .eeprom import EepromFile
 from .physics import SimArm
 from .servo import SimServo
@@ -85,10 +85,10 @@ def simulated_rx150(bus: SimBus | None = None, ids: dict | None = None, clock=No
     if unknown:
         raise KeyError(f"{unknown} are not RX150 servos; the servos are "
                        f"{', '.join(model.all_servo_names)}")
-    ids = {n: _args.integer(f"ids[{n!r}]", v, 0, P.MAX_ID, "a servo ID (0-252)")
+    ids = {n: arguments.integer(v, f"ids[{n!r}]", "a servo ID", lo=0, hi=P.MAX_ID)
            for n, v in ids.items()}
     if base_pose is not None:
-        base_pose = _args.rigid_transform("base_pose", base_pose)
+        base_pose = arguments.pose_matrix(base_pose, "base_pose")
     bus = bus if bus is not None else SimBus(clock)
     rest = dict(zip(model.joint_names, model.sleep.tolist(), strict=True))
     servos = {}

@@ -38,6 +38,7 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from .. import arguments
 from .. import servo_profile as profile
 from ..dynamixel import protocol as P
 from ..dynamixel.control_table import (
@@ -48,7 +49,6 @@ from ..dynamixel.control_table import (
     table_for,
 )
 from ..units import CENTER_TICKS, RAD_PER_TICK, RETURN_DELAY_UNIT_S, TICKS_PER_REV
-from . import _args
 from .clock import as_clock
 from .motion import OVERLOAD_TIME_S, ServoMotion
 from .registers import (
@@ -68,6 +68,7 @@ from .registers import (
     INSTRUCTION,
     RESULT_FAIL,
     RegisterFile,
+    as_bytes,
     default_image,
 )
 
@@ -101,14 +102,14 @@ class SimServo(ServoMotion):
             raise TypeError(f"model must be a model name ('XM430-W350') or number (1020), got "
                             f"{type(model).__name__} {model!r}")
         self.table: ControlTable = table_for(model)
-        servo_id = _args.integer("servo_id", servo_id, 0, P.MAX_ID, "a servo ID (0-252)")
+        servo_id = arguments.integer(servo_id, "servo_id", "a servo ID", lo=0, hi=P.MAX_ID)
         self.clock = as_clock(clock)
         if not isinstance(name, str):
             raise TypeError(f"name must be a str (the joint, e.g. 'elbow'), got {name!r}")
         self.name = name
-        self.mount_sign = -1.0 if _args.flag("reverse_mount", reverse_mount) else 1.0
-        position_rad = _args.real("position_rad", position_rad, lo=-MAX_POSITION_RAD,
-                                  hi=MAX_POSITION_RAD, unit="rad")
+        self.mount_sign = -1.0 if arguments.flag(reverse_mount, "reverse_mount") else 1.0
+        position_rad = arguments.real_scalar(position_rad, "position_rad", lo=-MAX_POSITION_RAD,
+                                             hi=MAX_POSITION_RAD, unit="rad")
         self.arm: SimArm | None = None
         self._external_torque_nm = 0.0
         self._load_nm = 0.0
@@ -164,7 +165,7 @@ class SimServo(ServoMotion):
 
     @external_torque_nm.setter
     def external_torque_nm(self, value: float) -> None:
-        value = _args.real("external_torque_nm", value, unit="N·m")
+        value = arguments.real_scalar(value, "external_torque_nm", unit="N·m")
         self.step(self.clock.now())
         self._external_torque_nm = value
 
@@ -181,10 +182,10 @@ class SimServo(ServoMotion):
             except (TypeError, ValueError):
                 raise TypeError(f"hard_stops must be (low, high) in rad or None, got "
                                 f"{stops!r}") from None
-            lo = _args.real("hard_stops[0]", lo, lo=-MAX_POSITION_RAD, hi=MAX_POSITION_RAD,
-                            unit="rad")
-            hi = _args.real("hard_stops[1]", hi, lo=-MAX_POSITION_RAD, hi=MAX_POSITION_RAD,
-                            unit="rad")
+            lo = arguments.real_scalar(lo, "hard_stops[0]", lo=-MAX_POSITION_RAD,
+                                       hi=MAX_POSITION_RAD, unit="rad")
+            hi = arguments.real_scalar(hi, "hard_stops[1]", lo=-MAX_POSITION_RAD,
+                                       hi=MAX_POSITION_RAD, unit="rad")
             if not lo < hi:
                 raise ValueError(f"hard_stops must be (low, high) with low < high, got {stops!r}")
             stops = (lo, hi)
@@ -198,7 +199,7 @@ class SimServo(ServoMotion):
 
     @on_eeprom_change.setter
     def on_eeprom_change(self, fn: Callable[[SimServo], None] | None) -> None:
-        self._on_eeprom_change = _args.callback("on_eeprom_change", fn, "f(servo)")
+        self._on_eeprom_change = arguments.function(fn, "on_eeprom_change", "f(servo)")
 
     # -- registers by name (the simulator's own access: no firmware checks) ----------------
     def _set(self, name: str, value: int) -> None:
@@ -229,7 +230,7 @@ class SimServo(ServoMotion):
         """Set a register without the checks a write gets (for setting up a scenario); values
         beyond what the register holds are clamped."""
         reg = self._register(name)
-        value = _args.integer("value", value)
+        value = arguments.integer(value, "value")
         self.step(self.clock.now())
         self._set(name, value)
         if reg.area == "EEPROM":
@@ -260,7 +261,8 @@ class SimServo(ServoMotion):
     def move_by_hand(self, rad: float) -> None:
         """Turn the joint by hand to ``rad`` (teach mode). Only with torque off, as on the real
         arm: a servo holding torque resists."""
-        rad = _args.real("rad", rad, lo=-MAX_POSITION_RAD, hi=MAX_POSITION_RAD, unit="rad")
+        rad = arguments.real_scalar(rad, "rad", lo=-MAX_POSITION_RAD, hi=MAX_POSITION_RAD,
+                                    unit="rad")
         self.step(self.clock.now())
         if self.torque_enabled:
             raise RuntimeError(f"{self!r} holds torque; turn torque off (write 0 to Torque "
@@ -297,7 +299,8 @@ class SimServo(ServoMotion):
     def check_factory_reset(self, mode: int) -> int:
         """Error code a Factory Reset would get: Access Error with torque on (EEPROM is locked),
         Data Range for a mode other than 0xFF, 0x01, 0x02."""
-        mode = _args.integer("mode", mode, 0, 255, "a Factory Reset mode (0xFF, 0x01, 0x02)")
+        mode = arguments.integer(mode, "mode", "a Factory Reset mode (0xFF, 0x01, 0x02)", lo=0,
+                                 hi=255)
         if mode not in (0xFF, 0x01, 0x02):
             return DATA_RANGE
         return ACCESS if self.torque_enabled else 0
@@ -330,7 +333,7 @@ class SimServo(ServoMotion):
     def load_eeprom(self, image: bytes) -> None:
         """Restore a saved EEPROM area (then the RAM is at power-on defaults). The image must be
         this model's (its Model Number) and every writable register in its range."""
-        image = _args.data("image", image)
+        image = as_bytes(image, "image")
         if len(image) != EEPROM_LAST_ADDRESS + 1:
             raise ValueError(f"an EEPROM image has {EEPROM_LAST_ADDRESS + 1} bytes (addresses "
                              f"0-{EEPROM_LAST_ADDRESS}), got {len(image)}")
@@ -362,22 +365,22 @@ class SimServo(ServoMotion):
     def read(self, address: int, length: int) -> tuple[int, bytes]:
         """Read ``length`` bytes from ``address`` -> (error code, data). Gaps read 0; indirect
         data reads the byte its indirect address points to; past the table is Access Error."""
-        address = _args.integer("address", address)
-        length = _args.integer("length", length)
+        address = arguments.integer(address, "address")
+        length = arguments.integer(length, "length")
         self.step(self.clock.now())
         return self._read(address, length)
 
 
     def check_write(self, address: int, data: bytes) -> tuple[int, list[tuple[Register, int]]]:
         """Validate a write without applying it -> (error code, [(register, value), ...])."""
-        return self.regs.check(_args.integer("address", address), _args.data("data", data),
+        return self.regs.check(arguments.integer(address, "address"), as_bytes(data, "data"),
                                torque_on=self.torque_enabled,
                                goals_locked=self._watchdog_tripped)
 
     def write(self, address: int, data: bytes) -> int:
         """Write ``data`` at ``address`` -> error code (0 on success). Atomic: on an error nothing
         is written. Registers may be written several at a time; each must be written whole."""
-        address, data = _args.integer("address", address), _args.data("data", data)
+        address, data = arguments.integer(address, "address"), as_bytes(data, "data")
         self.step(self.clock.now())
         return self._write(address, data)
 
@@ -444,7 +447,7 @@ class SimServo(ServoMotion):
 
     def reg_write(self, address: int, data: bytes) -> int:
         """Reg Write: check now, apply at Action."""
-        address, data = _args.integer("address", address), _args.data("data", data)
+        address, data = arguments.integer(address, "address"), as_bytes(data, "data")
         self.step(self.clock.now())
         error, _ = self.regs.check(address, data, torque_on=self.torque_enabled,
                                    goals_locked=self._watchdog_tripped)
@@ -466,7 +469,7 @@ class SimServo(ServoMotion):
     def clear(self, params: bytes) -> int:
         """Clear (0x01 44 58 4C 22): bring a multi-turn position back into one turn. Only at
         rest (Result Fail while moving)."""
-        params = _args.data("params", params)
+        params = as_bytes(params, "params")
         self.step(self.clock.now())
         if params != P.CLEAR_MULTI_TURN:
             return INSTRUCTION
@@ -485,7 +488,7 @@ class SimServo(ServoMotion):
     def error_byte(self, code: int = 0) -> int:
         """ERR byte of a status packet: the error number (0-127) plus the Alert bit while a
         hardware error persists."""
-        return self._error_byte(_args.integer("code", code, 0, 0x7F, "an error number"))
+        return self._error_byte(arguments.integer(code, "code", "an error number", lo=0, hi=0x7F))
 
     def _error_byte(self, code: int) -> int:
         return code | (P.ALERT if self._mem[ADDR_HARDWARE_ERROR] else 0)

@@ -26,11 +26,11 @@ import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from .. import arguments
 from ..dynamixel import protocol as P
-from . import _args
 from .clock import BusTime, as_clock
 from .physics import SimArm
-from .registers import CRC, DATA_LENGTH, INSTRUCTION
+from .registers import CRC, DATA_LENGTH, INSTRUCTION, as_bytes
 from .servo import SimServo
 
 __all__ = ["SimBus", "Reply", "overlap_on_wire", "BITS_PER_BYTE"]
@@ -66,7 +66,7 @@ def overlap_on_wire(packets: Sequence[bytes]) -> bytes:
                         f"{type(packets).__name__}")
     if not packets:
         raise ValueError("packets must hold at least one packet")
-    packets = [_args.data(f"packets[{i}]", p) for i, p in enumerate(packets)]
+    packets = [as_bytes(p, f"packets[{i}]") for i, p in enumerate(packets)]
     if len(packets) == 1:
         return packets[0]
     nbits = max(len(p) * BITS_PER_BYTE + i for i, p in enumerate(packets)) + BITS_PER_BYTE
@@ -137,9 +137,9 @@ class SimBus:
 
     def find(self, servo_id: int, baud_rate: int | None = None) -> list[SimServo]:
         """Servos with this ID (at this baud rate, if given)."""
-        servo_id = _args.integer("servo_id", servo_id, 0, P.BROADCAST_ID)
+        servo_id = arguments.integer(servo_id, "servo_id", lo=0, hi=P.BROADCAST_ID)
         if baud_rate is not None:
-            baud_rate = _args.integer("baud_rate", baud_rate, 1, None, "a baud rate in bps")
+            baud_rate = arguments.integer(baud_rate, "baud_rate", "a baud rate in bps", lo=1)
         return [s for s in self.servos if s.servo_id == servo_id
                 and (baud_rate is None or s.baud_rate == baud_rate)]
 
@@ -147,9 +147,9 @@ class SimBus:
     def process(self, data: bytes, baud_rate: int) -> list[Reply]:
         """Bytes the host put on the wire at ``baud_rate`` -> the status packets sent back."""
         if type(data) is not bytes:
-            data = _args.data("data", data)
+            data = as_bytes(data, "data")
         if type(baud_rate) is not int:  # the common case is a plain int: skip the full check
-            baud_rate = _args.integer("baud_rate", baud_rate, 1, None, "a baud rate in bps")
+            baud_rate = arguments.integer(baud_rate, "baud_rate", "a baud rate in bps", lo=1)
         elif baud_rate <= 0:
             raise ValueError(f"baud_rate must be a positive number of bps, got {baud_rate}")
         with self.lock:

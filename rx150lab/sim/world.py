@@ -36,7 +36,7 @@ import threading
 
 import numpy as np
 
-from . import _args
+from .. import arguments
 from .blocks import (
     Block,
     Box,
@@ -72,6 +72,11 @@ _MAX_HAND_SAMPLES = 100_000
 
 class WorldError(ValueError):
     """A world operation refused: the message says what was wrong and what to do instead."""
+
+
+#: what the world's argument checks raise: TypeError for the wrong kind of value, WorldError for a
+#: wrong value
+_ERRORS = arguments.Errors(TypeError, WorldError)
 
 
 class UnknownBlock(WorldError, KeyError):
@@ -146,7 +151,8 @@ class World(Grasping):
         """
         if len(self._arms) >= MAX_ARMS:
             raise WorldError(f"the world already holds {MAX_ARMS} arms, the most it takes")
-        pose = np.eye(4) if base_pose is None else _args.rigid_transform("base_pose", base_pose)
+        pose = np.eye(4) if base_pose is None else arguments.pose_matrix(base_pose, "base_pose",
+                                                                         errors=_ERRORS)
         if ids is not None:
             if not isinstance(ids, dict):
                 raise TypeError(f"ids must be a dict of servo name -> ID, e.g. {{'waist': 11}}, "
@@ -239,9 +245,10 @@ class World(Grasping):
         """
         name = self._new_name(name)
         xyz = _position(position)
-        size = _args.real("size", size, lo=MIN_BLOCK_SIZE_M, hi=MAX_BLOCK_SIZE_M, unit="m")
+        size = arguments.real_scalar(size, "size", lo=MIN_BLOCK_SIZE_M, hi=MAX_BLOCK_SIZE_M,
+                                     unit="m", errors=_ERRORS)
         color = _label("color", color, 32, "a colour name such as 'red' or '#ff8800'")
-        yaw = _args.real("yaw", yaw, unit="rad")
+        yaw = arguments.real_scalar(yaw, "yaw", unit="rad", errors=_ERRORS)
         if len(self._blocks) >= MAX_BLOCKS:
             raise WorldError(f"the world already holds {MAX_BLOCKS} blocks, the most it takes")
         self._sync()
@@ -412,7 +419,8 @@ class World(Grasping):
 
             arm._start_hand(_HandMotion(t, q, qd, arm.clock.now()))
             return
-        q = _args.vector("q", q_or_trajectory, model.n_joints)
+        q = arguments.real_array(q_or_trajectory, "q", (model.n_joints,),
+                                 f"{model.n_joints} joint angles in rad", errors=_ERRORS)
         self._check_hand_limits(q[None, :], model)
         hit = arm._contact(q.tolist(), arm._finger())
         if hit is not None:

@@ -18,15 +18,15 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import arguments
+from ..arguments import show
 from ..kinematics import fk, rotation_x, rotation_y, rotation_z
 from ..model import RX150
-from . import validate
 from .checks import check_trajectory
 from .core import Trajectory
 from .errors import CartesianPathError, TrajectoryError
 from .polynomial import polynomial_trajectory
 from .time_scaling import time_scaling
-from .validate import show
 
 __all__ = ["cartesian_waypoints", "cartesian_line", "MAX_WAYPOINTS"]
 
@@ -63,29 +63,14 @@ def _plane_pose(yaw: float, xzpr: np.ndarray) -> np.ndarray:
 
 
 def _joint_angles(value: ArrayLike, name: str) -> np.ndarray:
-    q = validate.array(value, name, "the RX150's 5 joint angles (rad)")
-    if q.shape != (RX150.n_joints,):
-        raise TrajectoryError(f"{name} has shape {q.shape}: give the {RX150.n_joints} joint "
-                              f"angles (rad) of {', '.join(RX150.joint_names)}")
-    return q
+    return arguments.real_array(value, name, (RX150.n_joints,),
+                                f"the RX150's {RX150.n_joints} joint angles (rad) of "
+                                f"{', '.join(RX150.joint_names)}", errors=TrajectoryError)
 
 
 def _pose(value: ArrayLike, name: str) -> np.ndarray:
     """A 4x4 rigid transform: finite, a rotation (orthonormal, det +1), bottom row (0, 0, 0, 1)."""
-    T = validate.array(value, name, "a 4x4 pose (m)")
-    if T.shape != (4, 4):
-        raise TrajectoryError(f"{name} has shape {T.shape}: give a 4x4 pose (rotation and "
-                              "position in metres), e.g. kinematics.fk(q)")
-    R = T[:3, :3]
-    off = float(np.abs(R.T @ R - np.eye(3)).max())
-    if off > 1e-6 or np.linalg.det(R) < 0:
-        raise TrajectoryError(f"{name}'s upper-left 3x3 is not a rotation (Rᵀ R differs from I "
-                              f"by {off:.3g}, det {np.linalg.det(R):.3g}): build the pose from "
-                              "rotation matrices or kinematics.fk(q)")
-    if np.abs(T[3] - (0.0, 0.0, 0.0, 1.0)).max() > 1e-9:
-        raise TrajectoryError(f"{name}'s last row is {show(T[3])}: a pose's last row is "
-                              "[0, 0, 0, 1]")
-    return T
+    return arguments.pose_matrix(value, name, errors=TrajectoryError)
 
 
 def cartesian_waypoints(q_start: ArrayLike, delta: ArrayLike | None = None,
@@ -111,8 +96,8 @@ def cartesian_waypoints(q_start: ArrayLike, delta: ArrayLike | None = None,
     if (delta is None) == (end is None):
         raise TrajectoryError("give exactly one of delta=(dx, dy, dz[, droll, dpitch, dyaw]) and "
                               "end=<4x4 pose>")
-    moving_time = validate.duration(moving_time, "moving_time")
-    wp_period = validate.duration(wp_period, "wp_period")
+    moving_time = arguments.duration(moving_time, "moving_time", errors=TrajectoryError)
+    wp_period = arguments.duration(wp_period, "wp_period", errors=TrajectoryError)
     scaling = time_scaling(time_scaling_method)
     steps = moving_time / wp_period
     if not steps <= MAX_WAYPOINTS:
@@ -128,8 +113,8 @@ def cartesian_waypoints(q_start: ArrayLike, delta: ArrayLike | None = None,
     if end is not None:
         step = _in_plane(T_ys @ _pose(end, "end"), "the end pose") - start
     else:
-        given = validate.array(delta, "delta", "(dx, dy, dz[, droll, dpitch, dyaw]) in m and "
-                               "rad").ravel()
+        given = arguments.real_array(delta, "delta", what="(dx, dy, dz[, droll, dpitch, dyaw]) "
+                                     "in m and rad", errors=TrajectoryError).ravel()
         if given.size not in (3, 6):
             raise TrajectoryError(f"delta = {show(given)} has {given.size} components: give "
                                   "(dx, dy, dz) or (dx, dy, dz, droll, dpitch, dyaw)")

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import arguments
+from ..arguments import show
 from ..model import RX150
-from . import validate
-from .core import Trajectory, _States
+from .core import MAX_SAMPLES, Trajectory, _States
 from .errors import TrajectoryError, TrajectoryLimitError
-from .validate import MAX_SAMPLES, show
 
 __all__ = ["Violation", "first_violation", "check_trajectory"]
 
@@ -79,8 +79,8 @@ def _limit_array(limit: ArrayLike | None, n: int, name: str, *,
     """A limit as (n,) (a scalar applies to every joint); ±inf allowed, NaN refused."""
     if limit is None:
         return None
-    a = validate.array(limit, name, "limits, one per joint or one for all", check="no-nan",
-                       ndim=(0, 1))
+    a = arguments.real_array(limit, name, what="limits, one per joint or one for all",
+                             ndim=(0, 1), finite="no-nan", errors=TrajectoryError)
     if a.ndim == 0:
         a = np.full(n, float(a))
     if a.shape != (n,):
@@ -149,7 +149,8 @@ def first_violation(traj: Trajectory, lower: ArrayLike | None = RX150.lower,
         raise TrajectoryError(f"traj = {show(traj)}: give a Trajectory (from joint_trajectory, "
                               "polynomial_trajectory, cartesian_line or Trajectory.from_samples)")
     n = traj.n_joints
-    tol = validate.real(tol, "tol", "a tolerance (rad, rad/s, rad/s²)")
+    tol = arguments.real_scalar(tol, "tol", "a tolerance (rad, rad/s, rad/s²)",
+                                errors=TrajectoryError)
     if tol < 0:
         raise TrajectoryError(f"tol = {tol:g}: the tolerance cannot be negative, e.g. 1e-9")
     inf = np.full(n, np.inf)

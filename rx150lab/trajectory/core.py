@@ -22,12 +22,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .. import arguments
+from ..arguments import show
 from ..model import RX150
-from . import validate
 from .errors import TrajectoryError
-from .validate import MAX_SAMPLES, show
 
 __all__ = ["Trajectory", "sample_times", "THESIS_SAMPLES", "MAX_SAMPLES"]
+
+#: The most samples a trajectory function makes (100 s at 1 kHz): beyond it a typo in a rate or a
+#: duration would allocate until the machine stalls.
+MAX_SAMPLES = 100_000
 
 #: What the thesis's Simulink "Polynomial Trajectory" block was sampled with.
 THESIS_SAMPLES = 61
@@ -68,18 +72,21 @@ class Trajectory:
     joint_names: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
-        t = validate.array(self.t, "t", "sample times (s)", ndim=(0, 1)).reshape(-1)
+        t = arguments.real_array(self.t, "t", what="sample times (s)", ndim=(0, 1),
+                                 errors=TrajectoryError).reshape(-1)
         if len(t) == 0:
             raise TrajectoryError("t is empty: a trajectory needs at least one sample time")
-        arrays = {name: _as_2d(validate.array(getattr(self, name), name, "joint values",
-                                              check="none", ndim=(1, 2)), len(t), name)
+        arrays = {name: _as_2d(arguments.real_array(getattr(self, name), name, what="joint values",
+                                                    ndim=(1, 2), finite=False,
+                                                    errors=TrajectoryError),
+                               len(t), name)
                   for name in ("q", "qd", "qdd")}
         shapes = {name: a.shape for name, a in arrays.items()}
         if len(set(shapes.values())) != 1 or shapes["q"][0] != len(t) or shapes["q"][1] == 0:
             raise TrajectoryError(
                 f"t must be (N,) and q, qd, qdd (N, n) with the same N and n >= 1; got t "
                 f"{t.shape}, q {shapes['q']}, qd {shapes['qd']}, qdd {shapes['qdd']}")
-        validate.increasing(t, "t", "Give the samples in time order, without repeats.")
+        _increasing(t, "t", "Give the samples in time order, without repeats.")
         names = _joint_names(self.joint_names, shapes["q"][1])
         for name, a in arrays.items():
             _check_samples(name, a, t, names)
@@ -101,15 +108,17 @@ class Trajectory:
         >>> rec.qd[:, 0], rec.at(0.15)
         (array([1., 1., 1., 1.]), array([0.15]))
         """
-        t = validate.array(t, "t", "sample times (s)", ndim=(0, 1)).reshape(-1)
-        q = _as_2d(validate.array(q, "q", "joint angles (rad)", ndim=(1, 2)), len(t), "q")
+        t = arguments.real_array(t, "t", what="sample times (s)", ndim=(0, 1),
+                                 errors=TrajectoryError).reshape(-1)
+        q = _as_2d(arguments.real_array(q, "q", what="joint angles (rad)", ndim=(1, 2),
+                                        errors=TrajectoryError), len(t), "q")
         if q.shape[0] != len(t) or len(t) == 0 or q.shape[1] == 0:
             raise TrajectoryError(f"t must be (N,) and q (N,) or (N, n) with the same N >= 1; "
                                   f"got t {t.shape} and q {q.shape}")
         names = joint_names or (RX150.joint_names if q.shape[1] == RX150.n_joints else None)
         if len(t) < 2:
             return cls(t, q, np.zeros_like(q), np.zeros_like(q), None, names)
-        validate.increasing(t, "t", "Give the samples in time order, without repeats.")
+        _increasing(t, "t", "Give the samples in time order, without repeats.")
         with np.errstate(all="ignore"):  # an overflow is reported by the constructor
             qd = np.gradient(q, t, axis=0, edge_order=1 if len(t) < 3 else 2)
             qdd = np.gradient(qd, t, axis=0, edge_order=1 if len(t) < 3 else 2)
@@ -130,7 +139,7 @@ class Trajectory:
 
     def state(self, t: ArrayLike) -> _States:
         """(q, qd, qdd) at time(s) ``t``: a scalar gives (n,) arrays, an array (M,) gives (M, n)."""
-        ts = validate.array(t, "t", "times (s)", ndim=(0, 1))
+        ts = arguments.real_array(t, "t", what="times (s)", ndim=(0, 1), errors=TrajectoryError)
         q, qd, qdd = self._state(ts.reshape(-1))
         for name, a in (("q", q), ("qd", qd), ("qdd", qdd)):
             _check_samples(name, a, ts.reshape(-1), self.joint_names, "the evaluator gave ")
@@ -165,8 +174,9 @@ class Trajectory:
 
     def sample(self, t: ArrayLike) -> Trajectory:
         """The same motion sampled at the times ``t`` (increasing, s)."""
-        ts = validate.array(t, "t", "sample times (s)", ndim=(0, 1)).reshape(-1)
-        validate.increasing(ts, "t", "Give the sample times in increasing order.")
+        ts = arguments.real_array(t, "t", what="sample times (s)", ndim=(0, 1),
+                                  errors=TrajectoryError).reshape(-1)
+        _increasing(ts, "t", "Give the sample times in increasing order.")
         q, qd, qdd = self.state(ts)
         return Trajectory(ts, q, qd, qdd, self.evaluator, self.joint_names)
 
@@ -201,6 +211,15 @@ def _check_samples(name: str, a: np.ndarray, t: np.ndarray, joint_names: tuple[s
             "are not too close together for the distance moved")
 
 
+def _increasing(t: np.ndarray, name: str, fix: str) -> None:
+    """Raise if the 1-D array ``t`` does not strictly increase, naming the first offending pair."""
+    steps = np.diff(t)
+    if steps.size and not (steps > 0).all():
+        i = int(np.argmax(~(steps > 0)))
+        raise TrajectoryError(f"{name} must increase: {name}[{i}] = {show(float(t[i]))} s is "
+                              f"followed by {name}[{i + 1}] = {show(float(t[i + 1]))} s. {fix}")
+
+
 def _as_2d(a: np.ndarray, n_samples: int, name: str) -> np.ndarray:
     """(N,) -> (N, 1); (N, n) unchanged."""
     if a.ndim == 1:
@@ -233,8 +252,8 @@ def sample_times(t_start: float, t_end: float, n: int | None = None,
     rx150lab.trajectory.errors.TrajectoryError: rate_hz = 1e+09 would sample this 2 s trajectory \
 2000000001 times, more than the 100000 allowed: use rate_hz <= 49999 or give n (e.g. n=61)
     """
-    t_start = validate.real(t_start, "t_start", "a time in seconds")
-    t_end = validate.real(t_end, "t_end", "a time in seconds")
+    t_start = arguments.real_scalar(t_start, "t_start", "a time in seconds", errors=TrajectoryError)
+    t_end = arguments.real_scalar(t_end, "t_end", "a time in seconds", errors=TrajectoryError)
     if t_end < t_start:
         raise TrajectoryError(f"t_end = {t_end:g} s is before t_start = {t_start:g} s: give the "
                               "start time first")
@@ -243,10 +262,10 @@ def sample_times(t_start: float, t_end: float, n: int | None = None,
                               "(number of samples) and rate_hz (samples per second)")
     duration = t_end - t_start
     if n is not None:
-        n = validate.count(n, "n", 2)
+        n = arguments.integer(n, "n", lo=2, hi=MAX_SAMPLES, errors=TrajectoryError)
         t = np.linspace(t_start, t_end, n) if duration > 0 else np.array([t_start])
     else:
-        rate_hz = validate.real(rate_hz, "rate_hz", "a rate in Hz")
+        rate_hz = arguments.real_scalar(rate_hz, "rate_hz", "a rate in Hz", errors=TrajectoryError)
         if not rate_hz > 0:
             raise TrajectoryError(f"rate_hz = {rate_hz:g}: the sampling rate must be positive, "
                                   "e.g. rate_hz=100.0")

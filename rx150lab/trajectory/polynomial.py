@@ -18,10 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import validate
-from .core import Trajectory, _from_evaluator, _States, _times
+from .. import arguments
+from ..arguments import show
+from .core import Trajectory, _from_evaluator, _increasing, _States, _times
 from .errors import TrajectoryError
-from .validate import show
 
 __all__ = ["polynomial_trajectory", "finite_difference_velocities"]
 
@@ -86,11 +86,13 @@ def _central_differences(q: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 def _waypoints(waypoints: ArrayLike, times: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Waypoints as (p, n) and times as (p,), validated."""
-    q = validate.array(waypoints, "waypoints", "joint angles (rad), one row per waypoint",
-                       ndim=(1, 2))
+    q = arguments.real_array(waypoints, "waypoints",
+                             what="joint angles (rad), one row per waypoint", ndim=(1, 2),
+                             errors=TrajectoryError)
     if q.ndim == 1:
         q = q[:, None]
-    t = validate.array(times, "times", "waypoint times (s)", ndim=(1,))
+    t = arguments.real_array(times, "times", what="waypoint times (s)", ndim=(1,),
+                             errors=TrajectoryError)
     if len(t) != len(q) or q.shape[1] == 0:
         raise TrajectoryError(
             f"waypoints has shape {q.shape} and times {t.shape}: give waypoints as (p, n), one "
@@ -98,7 +100,7 @@ def _waypoints(waypoints: ArrayLike, times: ArrayLike) -> tuple[np.ndarray, np.n
     if len(t) < 2:
         raise TrajectoryError(f"{len(t)} waypoint: a polynomial trajectory needs at least 2 "
                               "waypoints (a start and an end)")
-    validate.increasing(t, "times", "Sort the waypoints by time and give each its own time.")
+    _increasing(t, "times", "Sort the waypoints by time and give each its own time.")
     return q, t
 
 
@@ -113,7 +115,8 @@ def _boundary(values: ArrayLike | str | None, q: np.ndarray, t: np.ndarray,
         rule = ", 'finite-difference'" if what == "velocities" else ""
         raise TrajectoryError(f"{what} = {values!r} is not a rule: give an array of the "
                               f"waypoints' shape {q.shape}, None (zero){rule}")
-    v = validate.array(values, what, f"joint {what} at the waypoints", ndim=(1, 2))
+    v = arguments.real_array(values, what, what=f"joint {what} at the waypoints", ndim=(1, 2),
+                             errors=TrajectoryError)
     if v.ndim == 1 and q.shape[1] == 1:
         v = v[:, None]
     if v.shape != q.shape:

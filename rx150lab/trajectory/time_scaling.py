@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import validate
+from .. import arguments
 from .core import Trajectory, _from_evaluator, _States, _times
 from .errors import TrajectoryError
 
@@ -64,8 +64,9 @@ def linear_time_scaling(moving_time: float, t: ArrayLike) -> tuple:
 
 def _scaling(moving_time: float, t: ArrayLike, coeffs: Sequence[float]) -> tuple:
     """s = Σ c_k τ^k with τ = t / moving_time clipped to [0, 1]; derivatives zero outside."""
-    T = np.float64(validate.duration(moving_time, "moving_time"))  # T**2 may overflow to inf
-    ts = validate.array(t, "t", "times (s)", ndim=(0, 1))
+    # a numpy float: T**2 may overflow to inf (reported), where a Python float would raise
+    T = np.float64(arguments.duration(moving_time, "moving_time", errors=TrajectoryError))
+    ts = arguments.real_array(t, "t", what="times (s)", ndim=(0, 1), errors=TrajectoryError)
     c = np.zeros(max(3, len(coeffs)))
     c[: len(coeffs)] = coeffs
     k = np.arange(len(c))
@@ -96,7 +97,7 @@ def time_scaling(method: str | int) -> _Scaling:
                 "5": quintic_time_scaling, "quintic": quintic_time_scaling,
                 "1": linear_time_scaling, "linear": linear_time_scaling}
     if isinstance(method, (bool, np.bool_)) or not isinstance(method, (str, int, np.integer)):
-        raise TrajectoryError(f"method = {validate.show(method)}: use 'cubic', 'quintic' or "
+        raise TrajectoryError(f"method = {arguments.show(method)}: use 'cubic', 'quintic' or "
                               "'linear' (or 3, 5, 1)")
     key = str(method).lower()
     if key not in scalings:
@@ -107,7 +108,8 @@ def time_scaling(method: str | int) -> _Scaling:
 
 def _joint_vector(value: ArrayLike, name: str) -> np.ndarray:
     """Joint angles as a non-empty (n,) array (a scalar is one joint)."""
-    q = np.atleast_1d(validate.array(value, name, "joint angles (rad)", ndim=(0, 1)))
+    q = np.atleast_1d(arguments.real_array(value, name, what="joint angles (rad)",
+                                           ndim=(0, 1), errors=TrajectoryError))
     if q.size == 0:
         raise TrajectoryError(f"{name} is empty: give the joint angles in radians, e.g. "
                               "RX150.home")
@@ -132,10 +134,10 @@ def joint_trajectory(q0: ArrayLike, q1: ArrayLike, moving_time: float, n: int | 
         raise TrajectoryError(f"q0 has {q0.size} joint angles and q1 {q1.size}: give both for "
                               "the same joints")
     scale = time_scaling(method)
-    T = validate.duration(moving_time, "moving_time")
+    T = arguments.duration(moving_time, "moving_time", errors=TrajectoryError)
     d = q1 - q0
     if not np.isfinite(d).all():
-        raise TrajectoryError(f"q1 - q0 = {validate.show(d)} overflows: give joint angles in "
+        raise TrajectoryError(f"q1 - q0 = {arguments.show(d)} overflows: give joint angles in "
                               "radians")
     ts = _times(0.0, T, n, rate_hz)
     scale(T, ts)  # an overflowing moving_time is refused here, before any Trajectory is built

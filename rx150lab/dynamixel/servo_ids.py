@@ -1,4 +1,4 @@
-"""Checks of what ServoBus is given, before anything is sent: servo IDs, values, times, counts.
+"""Servo IDs and per-servo values as ServoBus takes them, checked before anything is sent.
 
 Each refusal is an ``ArgumentError`` (a ValueError) or ``ArgumentTypeError`` (a TypeError) whose
 message names the argument, the value and the fix.
@@ -24,12 +24,12 @@ from collections.abc import Iterable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..arguments import show
 from ..model import RX150, ArmModel
 from .errors import ArgumentError, ArgumentTypeError, servo_label
 from .protocol import BROADCAST_ID, MAX_ID, RESERVED_ID
 
-__all__ = ["servo_ids", "servo_id", "number", "integer", "per_servo_values", "brief", "ALL",
-           "ServoRef", "Ids"]
+__all__ = ["servo_ids", "servo_id", "per_servo_values", "ALL", "ServoRef", "Ids"]
 
 #: ``ids="all"``: every servo of the model, the gripper included.
 ALL = "all"
@@ -42,16 +42,6 @@ _RANGE_TEXT = re.compile(r"^\s*(\d+)\s*(?:-|\.\.|:)\s*(\d+)\s*$")
 
 def _names(model: ArmModel) -> str:
     return ", ".join(model.servo_ids)
-
-
-def brief(value: object, limit: int = 60) -> str:
-    """``repr(value)``, cut to ``limit`` characters for a message.
-
-    >>> brief(list(range(30)), 20)
-    '[0, 1, 2, 3, 4, 5...'
-    """
-    text = repr(value)
-    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def _one_id(item, model: ArmModel, what: str) -> int:
@@ -74,7 +64,8 @@ def _one_id(item, model: ArmModel, what: str) -> int:
             fix = f"give {int(item)}, not {item!r}"
         else:
             fix = f"give an ID 0-{MAX_ID} or a joint name ({_names(model)})"
-        raise ArgumentTypeError(f"{what}: {brief(item)} is not a servo ID: IDs are integers; "
+        shown = repr(item) if isinstance(item, float) else show(item)   # 2.0, not 2
+        raise ArgumentTypeError(f"{what}: {shown} is not a servo ID: IDs are integers; "
                                 f"{fix}")
     value = int(item)
     if value == BROADCAST_ID:
@@ -85,7 +76,7 @@ def _one_id(item, model: ArmModel, what: str) -> int:
         raise ArgumentError(f"{what}: {value} (0xFD) cannot be a servo ID: it is a byte of the "
                             f"packet header. Servo IDs are 0-{MAX_ID}.")
     if not 0 <= value <= MAX_ID:
-        raise ArgumentError(f"{what}: {brief(value)} is not a servo ID; servo IDs are 0-{MAX_ID} "
+        raise ArgumentError(f"{what}: {show(value)} is not a servo ID; servo IDs are 0-{MAX_ID} "
                             f"(the {model.name} uses {min(model.servo_ids.values())}-"
                             f"{max(model.servo_ids.values())}).")
     return value
@@ -121,51 +112,22 @@ def servo_ids(ids: Ids, model: ArmModel = RX150, *, what: str = "ids",
     if isinstance(ids, (bytes, bytearray, dict, set, frozenset)) or not isinstance(ids, Iterable):
         kind = "a set has no order" if isinstance(ids, (set, frozenset)) else \
             f"{type(ids).__name__} is not a list of servos"
-        raise ArgumentTypeError(f"{what}: {brief(ids)}: {kind}; give an ID, a joint name, or a "
+        raise ArgumentTypeError(f"{what}: {show(ids)}: {kind}; give an ID, a joint name, or a "
                                 f"list of them, e.g. [1, 2, 3]")
     items = list(ids)
     if not items:
         hint = ""
         if isinstance(ids, range) and ids.start > ids.stop and ids.step > 0:
-            hint = (f" ({brief(ids)} counts up from {ids.start} to below {ids.stop}: reversed? "
+            hint = (f" ({show(ids)} counts up from {ids.start} to below {ids.stop}: reversed? "
                     f"range({ids.stop}, {ids.start + 1}) counts {ids.stop}..{ids.start})")
         raise ArgumentError(f"{what}: no servos given{hint}; give at least one ID or joint name "
                             f"(ids=None is the arm's joints)")
     out = tuple(_one_id(i, model, what) for i in items)
     if len(set(out)) != len(out):
         twice = next(i for i in out if out.count(i) > 1)
-        raise ArgumentError(f"{what}: {brief(items)} names {servo_label(twice)} twice; give each "
+        raise ArgumentError(f"{what}: {show(items)} names {servo_label(twice)} twice; give each "
                             f"servo once per call")
     return out
-
-
-def number(value: float, what: str, lo: float, hi: float, unit: str = "") -> float:
-    """A finite real number in lo..hi.
-
-    >>> number(0.5, "accel_time", 0, 32.737, "s")
-    0.5
-    """
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise ArgumentTypeError(f"{what}: {brief(value)} is not a number; give {lo:g}..{hi:g} "
-                                f"{unit}".rstrip())
-    x = float(value)
-    if not math.isfinite(x) or not lo <= x <= hi:
-        raise ArgumentError(f"{what}: {x!r} is outside the allowed range {lo:g}..{hi:g} "
-                            f"{unit}".rstrip())
-    return x
-
-
-def integer(value: int, what: str, lo: int, hi: int) -> int:
-    """An int in lo..hi (bools and floats refused).
-
-    >>> integer(2, "retries", 0, 10)
-    2
-    """
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise ArgumentTypeError(f"{what}: {brief(value)} is not an integer; give {lo}..{hi}")
-    if not lo <= int(value) <= hi:
-        raise ArgumentError(f"{what}: {brief(value)} is outside the allowed range {lo}..{hi}")
-    return int(value)
 
 
 def per_servo_values(values: ArrayLike, ids: tuple[int, ...], what: str) -> list:
@@ -175,11 +137,11 @@ def per_servo_values(values: ArrayLike, ids: tuple[int, ...], what: str) -> list
     ([0.5, 0.5], [1, 2])
     """
     if isinstance(values, (str, bytes, dict, set)):
-        raise ArgumentTypeError(f"{what}: {brief(values)} is not a number or a list of numbers")
+        raise ArgumentTypeError(f"{what}: {show(values)} is not a number or a list of numbers")
     try:
         arr = np.asarray(values)
     except (ValueError, TypeError) as exc:   # ragged nested lists
-        raise ArgumentError(f"{what}: {brief(values)} is not a flat list of numbers "
+        raise ArgumentError(f"{what}: {show(values)} is not a flat list of numbers "
                             f"({exc})") from None
     if arr.ndim == 0:
         return [arr.item()] * len(ids)
@@ -187,5 +149,5 @@ def per_servo_values(values: ArrayLike, ids: tuple[int, ...], what: str) -> list
         raise ArgumentError(f"{what}: {len(ids)} servos ({list(ids)}) but {what} has shape "
                             f"{arr.shape}; give one value per servo, in the order of the IDs")
     if arr.dtype.kind not in "iuf":
-        raise ArgumentTypeError(f"{what}: {brief(values)} are not numbers (dtype {arr.dtype})")
+        raise ArgumentTypeError(f"{what}: {show(values)} are not numbers (dtype {arr.dtype})")
     return arr.tolist()
