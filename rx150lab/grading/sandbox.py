@@ -20,7 +20,6 @@ import os
 import signal
 import sys
 import time
-import traceback
 
 from .channel import Channel, ChannelClosed, ChannelError
 
@@ -237,6 +236,7 @@ def _confine(job: dict) -> int:
     os.chdir(scratch)
     sys.dont_write_bytecode = True
     _refuse_real_ports(set(job.get("devices", [])))
+    _patient_ports(set(job.get("devices", [])))
     return abi
 
 
@@ -288,24 +288,41 @@ def _refuse_real_ports(allowed: set[str]) -> None:
         pass
 
 
+#: the least time a reply from one of the grader's simulated buses may take (ms): they answer
+#: from the grader's process, which a loaded machine may not schedule within the SDK's 34 ms
+REPLY_TIMEOUT_FLOOR_MS = 250.0
+
+
+def _patient_ports(devices: set[str]) -> None:
+    """Give replies on the grader's pty devices ``REPLY_TIMEOUT_FLOOR_MS`` (no real servo is
+    on them, so no real timing is graded; a late reply must not fail a correct answer)."""
+    try:
+        import dynamixel_sdk.port_handler as ph
+    except ImportError:
+        return
+    original = ph.PortHandler.isPacketTimeout
+
+    def is_packet_timeout(self):
+        if self.port_name in devices and 0 < self.packet_timeout < REPLY_TIMEOUT_FLOOR_MS:
+            self.packet_timeout = REPLY_TIMEOUT_FLOOR_MS
+        return original(self)
+
+    ph.PortHandler.isPacketTimeout = is_packet_timeout
+
+
 def _describe(exc: BaseException, limit_s: float | None, memory_bytes: int | None) -> dict:
+    """What a cell or a call raised, as a reply's fields (``rx150lab.check.describe_exception``,
+    plus this sandbox's own time limit and memory limit)."""
+    from rx150lab.check.core import describe_exception
+
     if isinstance(exc, _TimeLimit):
         return {"kind": "timeout", "text": f"took longer than {limit_s:g} s"}
-    if isinstance(exc, MemoryError):
+    described = describe_exception(exc)
+    described.pop("ok", None)
+    if described["kind"] == "memory":
         gib = f"{memory_bytes / 2**30:g} GiB" if memory_bytes else "the memory limit"
-        return {"kind": "memory", "text": f"ran out of memory ({gib})"}
-    if isinstance(exc, SystemExit):
-        return {"kind": "exit", "text": f"called sys.exit({exc.code!r})"}
-    if isinstance(exc, NotImplementedError):
-        return {"kind": "not_implemented", "text": "raised NotImplementedError"}
-    text = f"{type(exc).__name__}: {exc}"
-    if len(text) > 300:
-        text = text[:297] + "..."
-    tb = traceback.extract_tb(exc.__traceback__)
-    where = next((f for f in reversed(tb) if f.filename.startswith("<")), None)
-    if where is not None and isinstance(exc, Exception):
-        text += f" (line {where.lineno})"
-    return {"kind": "error", "text": text}
+        described["text"] = f"ran out of memory ({gib})"
+    return described
 
 
 class _Alarm:
@@ -328,6 +345,13 @@ def _worker(job: dict, req_fd: int, resp_fd: int) -> None:
     requests, replies = Channel(req_fd, None), Channel(None, resp_fd)
     abi = _confine(job)
     memory = job.get("memory_bytes")
+    if job.get("clock_file"):   # the submission's own time (rx150lab.grading.fasttime)
+        from .fasttime import install
+
+        try:
+            install(job["clock_file"], fast=bool(job.get("fast_time")))
+        except OSError:
+            pass   # the grader's worlds then run on real time, as the code does
     try:
         run = requests.recv()
     except ChannelError:
