@@ -61,9 +61,10 @@ REFUSED = [
     (lambda b: b.scan("1-6"), ArgumentTypeError,
      r"^ids: '1-6' is a string, not servo IDs; for IDs 1 to 6 pass range\(1, 7\)"),
     (lambda b: b.write_positions(None, [NAN] * 5), ArgumentError,
-     r"^servo 1 \(waist\): goal_position: nan is not a finite number; give a value in rad"),
+     r"^servo 1 \(waist\): goal_position = nan: goal_position must be a value in rad, a finite "
+     r"number"),
     (lambda b: b.write_positions(None, [0, 0, INF, 0, 0]), ArgumentError,
-     r"^servo 3 \(elbow\): goal_position: inf is not a finite number"),
+     r"^servo 3 \(elbow\): goal_position = inf: goal_position must be .*finite"),
     (lambda b: b.write_positions(None, [0.0] * 4), ArgumentError,
      r"^positions: 5 servos \(\[1, 2, 3, 4, 5\]\) but positions has shape \(4,\); give one value "
      r"per servo"),
@@ -77,19 +78,25 @@ REFUSED = [
      r"are not numbers"),
     (lambda b: b.write(1, "goal_position", NAN), ArgumentError,
      r"^servo 1 \(waist\): goal_position: nan is not an integer register value.*si=True"),
-    (lambda b: b.write(1, "goal_position", NAN, si=True), ArgumentError, r"nan is not a finite"),
+    (lambda b: b.write(1, "goal_position", NAN, si=True), ArgumentError,
+     r"goal_position = nan: .*finite"),
     (lambda b: b.write(1, "led", "on"), ArgumentTypeError, r"led: 'on' is not a number"),
     (lambda b: b.write(1, "led", True), ArgumentTypeError, r"is a bool; .*1 for on"),
     (lambda b: b.write(1, "baud_rate", 12345, si=True), ArgumentError,
      r"12345 bps is not an X-series baud rate; choose one of 9600, 57600"),
     (lambda b: b.set_profile(None, NAN), ArgumentError,
-     r"^moving_time: nan is outside the allowed range 0..32.737 s"),
+     r"^moving_time = nan: moving_time must be a finite number between 0 and 32.737 s"),
     (lambda b: b.set_profile(None, 1.0, INF), ArgumentError,
-     r"^accel_time: inf is outside the allowed range 0..0.5 s \(at most half of moving_time"),
-    (lambda b: b.set_profile(None, -1.0), ArgumentError, r"moving_time: -1.0 is outside"),
-    (lambda b: b.set_profile(None, 1e9), ArgumentError, r"moving_time: 1000000000.0 is outside"),
-    (lambda b: b.set_profile(None, "2"), ArgumentTypeError, r"moving_time: '2' is not a number"),
-    (lambda b: b.set_velocity_profile(None, NAN), ArgumentError, r"velocity: nan is outside"),
+     r"^accel_time = inf: accel_time must be a finite number between 0 and 0.5 s; at most "
+     r"half of moving_time=1 s$"),
+    (lambda b: b.set_profile(None, -1.0), ArgumentError,
+     r"^moving_time = -1 s: moving_time must be between 0 and 32.737 s$"),
+    (lambda b: b.set_profile(None, 1e9), ArgumentError,
+     r"^moving_time = 1e\+09 s: moving_time must be between"),
+    (lambda b: b.set_profile(None, "2"), ArgumentTypeError,
+     r"^moving_time = '2': moving_time must be a number .*, not str$"),
+    (lambda b: b.set_velocity_profile(None, NAN), ArgumentError,
+     r"^velocity = nan: velocity must be a finite number between 0 and 10000 rad/s$"),
     (lambda b: b.sync_read(None, "present_postion"), UnknownRegister,
      r"no servo register is called 'present_postion'. Did you mean present_position"),
     (lambda b: b.read(1, "goal_postion"), UnknownRegister, r"Did you mean goal_position"),
@@ -98,17 +105,22 @@ REFUSED = [
     (lambda b: b.sync_read_registers(None, "present_position"), ArgumentTypeError,
      r"give a list of register names"),
     (lambda b: b.scan(timeout_ms=1e9), ArgumentError,
-     r"^timeout_ms: 1000000000.0 is outside the allowed range 0.1..1000 ms"),
-    (lambda b: b.scan(timeout_ms=NAN), ArgumentError, r"timeout_ms: nan is outside"),
-    (lambda b: b.scan(timeout_ms=-5), ArgumentError, r"timeout_ms: -5.0 is outside"),
-    (lambda b: b.scan(retries=100), ArgumentError, r"retries: 100 is outside .* 0..5"),
+     r"^timeout_ms = 1e\+09 ms: timeout_ms must be between 0.1 and 1000 ms$"),
+    (lambda b: b.scan(timeout_ms=NAN), ArgumentError,
+     r"^timeout_ms = nan: timeout_ms must be a finite number"),
+    (lambda b: b.scan(timeout_ms=-5), ArgumentError,
+     r"^timeout_ms = -5 ms: timeout_ms must be between"),
+    (lambda b: b.scan(retries=100), ArgumentError, r"^retries = 100: retries must be from 0 to 5$"),
     (lambda b: b.scan(baud_rates=[57600, "1M"]), ArgumentError,
      r"baud_rates: '1M' is not an X-series baud rate"),
     (lambda b: b.scan(baud_rates="fast"), ArgumentTypeError, r"give 'all' or a list"),
     (lambda b: b.scan(progress=5), ArgumentTypeError, r"progress: 5 is not callable"),
-    (lambda b: b.reboot(1, timeout=1e9), ArgumentError, r"timeout: 1000000000.0 is outside"),
-    (lambda b: b.read_block(1, 700, 4), ArgumentError, r"address: 700 is outside .* 0..661"),
-    (lambda b: b.read_block(1, 0, 10_000), ArgumentError, r"length: 10000 is outside"),
+    (lambda b: b.reboot(1, timeout=1e9), ArgumentError,
+     r"^timeout = 1e\+09 s: timeout must be between"),
+    (lambda b: b.read_block(1, 700, 4), ArgumentError,
+     r"^address = 700: address must be from 0 to 661$"),
+    (lambda b: b.read_block(1, 0, 10_000), ArgumentError,
+     r"^length = 10000: length must be from 1 to"),
     (lambda b: b.bulk_read([(1, "id"), (1, "led")]), ArgumentError,
      r"servo 1 \(waist\) appears twice"),
     (lambda b: b.bulk_read([(1, "id", 2)]), ArgumentTypeError, r"is not a \(servo ID, register"),
@@ -147,9 +159,11 @@ def test_huge_positions_are_range_errors_in_the_units_given(value):
 
 
 def test_constructor_arguments_are_checked():
-    with pytest.raises(ArgumentError, match=r"retries: -1 is outside the allowed range 0..10"):
+    with pytest.raises(ArgumentError, match=r"^retries = -1: retries must be from 0 to 10$"):
         ServoBus("sim", retries=-1)
-    with pytest.raises(ArgumentTypeError, match=r"retries: 2.5 is not an integer"):
+    with pytest.raises(ArgumentTypeError,
+                       match=r"^retries = 2.5: retries must be an integer from 0 to 10, not "
+                             r"float$"):
         ServoBus("sim", retries=2.5)
     with pytest.raises(ArgumentError, match=r"baud_rate: .* 12345 bps; choose one of"):
         ServoBus("sim", baud_rate=12345)

@@ -86,10 +86,10 @@ def test_si_conversion_round_trips_every_register_and_value(table, time_based):
 
 
 def test_si_to_register_refuses_what_no_register_holds():
-    with pytest.raises(ArgumentError, match=r"goal_position: nan is not a finite number; give a "
-                                            r"value in rad"):
+    with pytest.raises(ArgumentError, match=r"^goal_position = nan: goal_position must be a "
+                                            r"value in rad, a finite number$"):
         si_to_register("goal_position", math.nan)
-    with pytest.raises(ArgumentError, match=r"inf is not a finite"):
+    with pytest.raises(ArgumentError, match=r"^profile_velocity = inf: .*finite"):
         si_to_register("profile_velocity", math.inf, time_based=True)
     with pytest.raises(ArgumentError, match=r"1e\+30 rad is far outside any value"):
         si_to_register("goal_position", 1e30)

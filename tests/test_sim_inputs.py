@@ -103,7 +103,8 @@ def test_arm_joint_vectors_are_finite(q):
         assert a.collides(q) in (True, False)
     else:
         for call in (a.gravity_torques, a.collides, a.move_by_hand, table_collision):
-            with pytest.raises(ValueError, match="q must be finite"):
+            with pytest.raises(ValueError, match=r"^q\[\d\] = (nan|inf|-inf): q must be 5 joint "
+                                                 r"angles in rad, all finite"):
                 call(q)
         np.testing.assert_array_equal(a.joint_positions(), before)
 
@@ -111,13 +112,17 @@ def test_arm_joint_vectors_are_finite(q):
 @pytest.mark.parametrize("make, match", [
     (lambda: SimServo("XM430-W350", 1, ManualClock(), position_rad=math.nan), "position_rad"),
     (lambda: SimServo("XM430-W350", 1, ManualClock(), position_rad=1e9), "position_rad"),
-    (lambda: SimServo("XM430-W350", 253, ManualClock()), "servo_id must be 0-252"),
-    (lambda: SimServo("XM430-W350", -1, ManualClock()), "servo_id must be 0-252"),
+    (lambda: SimServo("XM430-W350", 253, ManualClock()),
+     "servo_id = 253: servo_id must be from 0 to 252"),
+    (lambda: SimServo("XM430-W350", -1, ManualClock()),
+     "servo_id = -1: servo_id must be from 0 to 252"),
     (lambda: ManualClock(math.inf), "t must be a finite number"),
     (lambda: ManualClock(5.0).set(1.0), "cannot go back"),
-    (lambda: simulated_rx150(ids={"waist": 300}), r"ids\['waist'\] must be 0-252"),
+    (lambda: simulated_rx150(ids={"waist": 300}),
+     r"ids\['waist'\] = 300: ids\['waist'\] must be from 0 to 252"),
     (lambda: simulated_rx150(base_pose=np.diag([1.0, 1.0, -1.0, 1.0])), "rotation"),
-    (lambda: simulated_rx150(base_pose=np.full((4, 4), math.nan)), "base_pose must be finite"),
+    (lambda: simulated_rx150(base_pose=np.full((4, 4), math.nan)),
+     r"base_pose\[0, 0\] = nan: base_pose must be .*all finite"),
     (lambda: simulated_rx150(base_pose=[1, 2, 3]), "4x4"),
     (lambda: setattr(arm(), "base_pose", np.diag([2.0, 2.0, 2.0, 1.0])), "rotation"),
     (lambda: SimArm([servo()] * 6), "six different"),
@@ -126,12 +131,12 @@ def test_arm_joint_vectors_are_finite(q):
     (lambda: setattr(servo(), "hard_stops", (0.0, math.inf)), r"hard_stops\[1\]"),
     (lambda: SimBus(ManualClock()).process(b"", 0), "baud_rate must be a positive"),
     (lambda: SimBus(ManualClock()).process([1, 300], 1_000_000), "ints 0-255"),
-    (lambda: SimBus(ManualClock()).find(-1), "servo_id must be 0-254"),
+    (lambda: SimBus(ManualClock()).find(-1), "servo_id = -1: servo_id must be from 0 to 254"),
     (lambda: overlap_on_wire([]), "at least one packet"),
     (lambda: SimPortHandler(simulated_rx150()).inject(drop_replies=-1), "drop_replies"),
     (lambda: servo().step(math.nan), "now must be a finite time"),
     (lambda: arm().update(math.inf), "now must be a finite time"),
-    (lambda: servo().error_byte(200), "code must be 0-127"),
+    (lambda: servo().error_byte(200), "code = 200: code must be from 0 to 127"),
     (lambda: plan_move(0, 0, 1, 1, 1).states([0.0, math.nan]), "t must be finite"),
 ])
 def test_bad_values_are_refused_by_name(make, match):

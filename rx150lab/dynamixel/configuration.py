@@ -155,7 +155,7 @@ class Configuration:
                                             hi=MAX_PROFILE_TIME, unit="s",
                                             errors=ARGUMENT_ERRORS)
         accel_time = arguments.real_scalar(accel_time, "accel_time", lo=0.0,
-                                           hi=moving_time / 2 + 1e-9, unit="s",
+                                           hi=moving_time / 2, unit="s",
                                            hint=f"at most half of moving_time={moving_time:g} s",
                                            errors=ARGUMENT_ERRORS)
         ids = self._ids(ids)

@@ -61,7 +61,6 @@ _FORMATS = {(size, signed): struct.Struct("<" + (code if signed else code.upper(
 INDIRECT_DATA_START = min(data0 for _a, data0, _n in INDIRECT_RANGES)
 
 
-@functools.cache
 def as_bytes(value, name: str) -> bytes:
     """Bytes for the wire or the table: bytes, bytearray, memoryview or a list of ints 0-255
     (what the SDK passes), or a TypeError/ValueError naming ``name``."""
@@ -81,6 +80,7 @@ def as_bytes(value, name: str) -> bytes:
         raise ValueError(f"{name} must hold ints 0-255 ({exc})") from None
 
 
+@functools.cache
 def _limit_refs(limit_by: tuple[str, str]) -> tuple[tuple[int, str], tuple[int, str]]:
     """("-pwm_limit", "pwm_limit") -> ((-1, "pwm_limit"), (1, "pwm_limit"))."""
     lo, hi = ((-1 if r.startswith("-") else 1, r.lstrip("-")) for r in limit_by)
