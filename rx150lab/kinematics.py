@@ -121,7 +121,7 @@ def planar_points(q: ArrayLike, lengths: tuple[float, float, float, float, float
     """
     try:
         q2, q3, q4 = float(q[1]), float(q[2]), float(q[3])
-        ok = math.isfinite(q2 + q3 + q4) and not isinstance(q, (str, bytes))
+        ok = abs(q2) + abs(q3) + abs(q4) <= MAX_JOINT_ANGLE and not isinstance(q, (str, bytes))
     except (TypeError, ValueError, IndexError, KeyError):
         ok = False
     if not ok:
@@ -129,7 +129,8 @@ def planar_points(q: ArrayLike, lengths: tuple[float, float, float, float, float
         if qa.ndim != 1 or qa.size < 4:
             raise ValueError(f"q must hold at least the 4 joints waist..wrist_angle (rad); got "
                              f"shape {qa.shape}")
-        q2, q3, q4 = (float(v) for v in qa[1:4])   # finite, or real_array raised
+        _refuse_huge_angles(qa[1:4], first=1)
+        q2, q3, q4 = (float(v) for v in qa[1:4])   # finite and bounded, or raised above
     if lengths is None:
         lengths = _LENGTHS
     else:
@@ -170,12 +171,21 @@ def _joint_vector(q):
             if np.isfinite(a).all() and np.abs(a).max(initial=0.0) <= MAX_JOINT_ANGLE:
                 return a
     a = arguments.real_array(q, "q", [(5,), (-1, 5)], _Q_WHAT)
+    _refuse_huge_angles(a)
+    return a.tolist() if a.ndim == 1 else a
+
+
+def _refuse_huge_angles(a: np.ndarray, name: str = "q", hint: str = _Q_HINT,
+                       first: int = 0) -> None:
+    """Raise naming the first angle of ``a`` (finite; ``name``'s entries from index ``first``
+    on) beyond ``MAX_JOINT_ANGLE``: no joint turns a million radians, and sums of such angles
+    overflow. One check for FK, the IK's start configuration and the Arm's joint vectors."""
     big = np.argwhere(np.abs(a) > MAX_JOINT_ANGLE)
     if big.size:
         where = tuple(int(i) for i in big[0])
-        raise ValueError(f"q{list(where)} = {a[where]:g} rad is not a joint angle (at most "
-                         f"{MAX_JOINT_ANGLE:g} rad): {_Q_HINT}")
-    return a.tolist() if a.ndim == 1 else a
+        index = ", ".join(map(str, (where[0] + first, *where[1:]) if a.ndim == 1 else where))
+        raise ValueError(f"{name}[{index}] = {a[where]:g} rad: {name} must be joint angles "
+                         f"within ±{MAX_JOINT_ANGLE:g} rad; {hint}")
 
 
 def _fk_math(q1: float, q2: float, q3: float, q4: float, q5: float):

@@ -161,6 +161,18 @@ def test_planar_points_answer_or_name_the_argument(q, lengths):
         assert "q" in str(out) or "lengths" in str(out)
 
 
+@pytest.mark.parametrize("q, bad", [([0.0, 1.7e308, 1.7e308, 0.0, 0.0], 1),   # sums to inf
+                                    ([0.0, 0.0, 0.0, -1e20, 0.0], 3),          # meaningless
+                                    (np.array([0.0, 0.0, 2e6, 0.0]), 2)])
+def test_planar_points_refuses_angles_no_joint_turns_as_fk_does(q, bad):
+    for f in (kinematics.planar_points, fk):
+        if f is fk and len(q) != 5:
+            continue
+        with pytest.raises(ValueError, match=rf"^q\[{bad}\] = \S+ rad: q must be joint angles "
+                                             r"within ±1e\+06 rad; q holds the 5 joint angles"):
+            f(q)
+
+
 @SETTINGS
 @given(a=scalars, b=scalars, c=scalars)
 def test_rotations_and_pose_components(a, b, c):

@@ -126,3 +126,27 @@ def test_sideways_poses_get_a_best_attempt_measured_by_fk(p, rpy):
         assert ep < 1e-6 and eo < 1e-6
         return
     assert_consistent(res, p, T[:3, :3])
+
+
+@settings(max_examples=60, derandomize=True, deadline=None)
+@given(p=st.tuples(*[st.floats(-0.7, 0.7)] * 3), pitch=st.floats(-3.2, 3.2))
+def test_a_failures_pitch_is_shown_between_minus_and_plus_180_degrees(p, pitch):
+    """The pitch the reason quotes is the gripper's, q2 + q3 + q4 brought into (-180°, 180°]."""
+    import re
+
+    res = ik.solve(pose_5dof(*p, pitch=pitch))
+    for shown in re.findall(r"pitch (-?[\d.]+)°", res.reason or ""):
+        assert -180.0 <= float(shown) <= 180.0, res.reason
+
+
+def test_the_pitch_of_an_attempt_past_180_degrees_is_wrapped():
+    res = ik.solve(pose_5dof(0.43857833, 0.57785781, 0.14929009, pitch=1.46877799029759))
+    assert "(pitch 95.8°)" in res.reason    # q2 + q3 + q4 is -264.2°: the same pitch
+
+
+def test_a_start_configuration_far_beyond_any_joint_angle_is_refused_by_name():
+    with pytest.raises(ValueError, match=r"^q0\[4\] = 1\.34078e\+154 rad: q0 must be joint "
+                                         r"angles within ±1e\+06 rad; q0 is the start"):
+        ik.solve([0.2, 0.0, 0.2], q0=[0.0, 0.0, 0.0, 0.0, 2.0 ** 512])
+    with pytest.raises(ValueError, match=r"^q0\[0\] = -1e\+07 rad"):
+        ik.solve([0.2, 0.0, 0.2], q0=np.array([-1e7, 0, 0, 0, 0.0]))

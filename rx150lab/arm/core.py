@@ -25,7 +25,7 @@ from .. import arguments, ik
 from ..dynamixel.configuration import MAX_PROFILE_TIME
 from ..dynamixel.control_table import OPERATING_MODES
 from ..dynamixel.errors import ServoError, ServoHardwareError
-from ..kinematics import fk, pose_from_components, reachable_yaw
+from ..kinematics import _refuse_huge_angles, fk, pose_from_components, reachable_yaw
 from ..model import RX150, ArmModel
 from ..trajectory import CartesianPathError, TrajectoryError, cartesian_line
 from ..units import seconds_to_profile_ms
@@ -333,8 +333,10 @@ class Arm(Teaching):
 
     def _joint_vector(self, q, name: str) -> np.ndarray:
         n = self.model.n_joints
-        return arguments.real_array(q, name, (n,), f"{n} joint angles in rad, "
-                                                         f"{', '.join(self.model.joint_names)}")
+        what = f"{n} joint angles in rad, {', '.join(self.model.joint_names)}"
+        a = arguments.real_array(q, name, (n,), what)
+        _refuse_huge_angles(a, name, f"{name} holds the {what}")
+        return a
 
     @_servo_faults
     def set_joint_positions(self, joint_positions: ArrayLike, moving_time: float | None = None,

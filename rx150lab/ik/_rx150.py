@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from .. import arguments
-from ..kinematics import _fk_math, chain_lengths
+from ..kinematics import MAX_JOINT_ANGLE, _fk_math, _refuse_huge_angles, chain_lengths
 from ..model import RX150
 
 _H, _EX, _EZ, _L3, _L4 = chain_lengths(RX150)
@@ -151,13 +151,11 @@ def parse_q0(q0, n: int = 5, name: str = "q0"):
         return None
     if type(q0) is np.ndarray and q0.shape == (n,) and q0.dtype.kind == "f":
         q = q0.tolist()
-        total = sum(q)
-        if total - total == 0.0:
+        if sum(map(abs, q)) <= MAX_JOINT_ANGLE:   # finite and not absurd: the common case
             return tuple(q)
-    q = arguments.real_array(q0, name, (n,),
-                             f"{n} joint angles in rad",
-                             hint=f"{name} is the start (and reference) configuration, or None "
-                                  f"for the home pose")
+    hint = f"{name} is the start (and reference) configuration, or None for the home pose"
+    q = arguments.real_array(q0, name, (n,), f"{n} joint angles in rad", hint=hint)
+    _refuse_huge_angles(q, name, hint)   # a distance to 1e154 rad would overflow when squared
     return tuple(q.tolist())
 
 

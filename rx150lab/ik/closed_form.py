@@ -183,7 +183,8 @@ def _pose_failure(p, R, q_ref, cands, planes, sideways, theta, tol_p, tol_o) -> 
     reach = [abs(c) - 1.0 for _, _, c, _ in cands]
     if min(reach) > _C_TOL:
         qc, _, c, r = min(cands, key=lambda t: abs(t[2]))
-        pitch = qc[1] + qc[2] + qc[3]
+        # the gripper's pitch, in (-180°, 180°] for the message (the sum may pass ±π)
+        pitch = math.remainder(qc[1] + qc[2] + qc[3], 2 * math.pi)
         d = math.hypot(r - _L4 * math.cos(pitch), _H - p[2] - _L4 * math.sin(pitch))
         if c > 0:
             reason = (f"{where} is out of reach by {_fmt_len(ep)} at this orientation (pitch "
