@@ -155,6 +155,29 @@ def test_overload_is_a_hardware_error_naming_the_fix_until_reboot():
     assert bus.read(1, "torque_enable") == 1
 
 
+def test_the_named_readings_read_a_tripped_servo_with_check_alert_false():
+    bus, sim, clock = make()
+    _trip_the_waist(bus, sim, clock)
+    readers = [lambda **k: bus.read_positions([1], **k), lambda **k: bus.read_velocities([1], **k),
+               lambda **k: bus.read_voltage(1, **k), lambda **k: bus.read_current(1, **k),
+               lambda **k: bus.read_temperature(1, **k)]
+    for read in readers:
+        with pytest.raises(ServoHardwareError, match="Overload"):
+            read()
+        assert np.all(np.isfinite(read(check_alert=False)))   # what a tripped servo reports
+    servo = sim.find(1)[0]
+    assert bus.read_temperature(1, check_alert=False) == servo.register("present_temperature")
+    assert bus.read_positions([1], check_alert=False, si=False)[0] == \
+        servo.register("present_position")
+
+
+def test_a_goal_beyond_a_limit_is_a_value_error_naming_the_servo():
+    bus, _, _ = make()
+    with pytest.raises(ValueError, match=r"servo 2 \(shoulder\): .* outside goal_position") as err:
+        bus.write(2, "goal_position", -3.0, si=True)
+    assert isinstance(err.value, ServoRangeError) and err.value.servo_id == 2
+
+
 def test_a_tripped_bus_watchdog_blocks_goal_writes_and_says_how_to_clear_it():
     bus, sim, clock = make()
     bus.torque_on(1)

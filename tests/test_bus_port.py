@@ -236,6 +236,27 @@ def test_a_closed_bus_says_so_and_reconnect_reopens_it():
     assert bus.ping(1).model_name == "XM430-W350"
 
 
+def test_a_port_handler_nobody_opened_is_refused_saying_how_to_open_it():
+    import dynamixel_sdk as sdk
+
+    never_opened = sdk.PortHandler("/dev/ttyUSB9")
+    with pytest.raises(PortError, match=r"^port: the PortHandler for /dev/ttyUSB9 is not open; "
+                                        r"call port\.openPort\(\) first, or give the device "
+                                        r"name, ServoBus\('/dev/ttyUSB9'\), and the bus opens it$"):
+        ServoBus(never_opened)
+    closed = open_port("sim", bus=simulated_rx150(clock=ManualClock()))
+    closed.closePort()
+    with pytest.raises(PortError, match=r"^port: the PortHandler for sim is not open; call "
+                                        r"port\.openPort\(\) first$"):
+        ServoBus(closed)
+    bus, _ = _sim_bus()
+    with pytest.raises(PortError, match="not open"):
+        bus.reconnect(never_opened)
+    assert bus.ping(1).model_name == "XM430-W350"           # the bus kept its own port
+    closed.openPort()
+    assert ServoBus(closed).ping(1).model_name == "XM430-W350"
+
+
 def test_reconnect_to_another_port_object_keeps_the_baud_rate_and_forgets_the_servos():
     bus, _ = _sim_bus()
     bus.read(2, "max_position_limit")

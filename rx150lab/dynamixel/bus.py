@@ -80,7 +80,7 @@ from .register_units import (
 )
 from .scan import ScanHit, Scanning, ServoInfo
 from .servo_ids import Ids, ServoRef
-from .transactions import Transactions
+from .transactions import Transactions, require_open
 
 __all__ = [
     "ServoBus",
@@ -133,6 +133,8 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         elif not all(hasattr(port, m) for m in ("writePort", "readPort", "setBaudRate")):
             raise ArgumentTypeError(f"port: {port!r} is neither a port name ('sim', "
                                     f"'/dev/ttyUSB0') nor a dynamixel_sdk PortHandler")
+        else:
+            require_open(port)
         self._init_transactions(port)
         self._tables: dict[int, ControlTable] = {}
         self._eeprom: dict[int, dict[str, int]] = {}   # cached EEPROM values, per servo
@@ -548,11 +550,14 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
 
     # -- the named readings, in SI --
 
-    def read_positions(self, ids: Ids = None, *, fast: bool = False, si: bool = True) -> np.ndarray:
+    def read_positions(self, ids: Ids = None, *, fast: bool = False, si: bool = True,
+                       check_alert: bool = True) -> np.ndarray:
         """Present Position of several servos in one Sync Read: rad (ticks with ``si=False``).
         ``ids=None`` is the arm's joints, so ``fk(bus.read_positions())`` works; add the
-        gripper by name or ID (``ids="all"``: all six)."""
-        return self.sync_read(ids, "present_position", si=si, fast=fast)
+        gripper by name or ID (``ids="all"``: all six). Like every named reading, it raises
+        ``ServoHardwareError`` for a servo in alarm unless ``check_alert=False`` (to see where a
+        tripped arm stands)."""
+        return self.sync_read(ids, "present_position", si=si, fast=fast, check_alert=check_alert)
 
     def write_positions(self, ids: Ids, positions: ArrayLike, *, si: bool = True) -> None:
         """Goal Position of several servos in one Sync Write: rad (ticks with ``si=False``),
@@ -560,27 +565,33 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         ``ids=None`` is the arm's joints."""
         self._sync_write(ids, "goal_position", positions, si, "positions")
 
-    def read_velocities(self, ids: Ids = None, *, si: bool = True) -> np.ndarray:
+    def read_velocities(self, ids: Ids = None, *, si: bool = True,
+                        check_alert: bool = True) -> np.ndarray:
         """Present Velocity of several servos: rad/s (0.229 rev/min units with ``si=False``)."""
-        return self.sync_read(ids, "present_velocity", si=si)
+        return self.sync_read(ids, "present_velocity", si=si, check_alert=check_alert)
 
-    def read_voltage(self, servo_id: ServoRef, *, si: bool = True) -> float:
-        """Present Input Voltage: V (0.1 V units with ``si=False``)."""
-        return self.read(servo_id, "present_input_voltage", si=si)
+    def read_voltage(self, servo_id: ServoRef, *, si: bool = True,
+                     check_alert: bool = True) -> float:
+        """Present Input Voltage: V (0.1 V units with ``si=False``; ``check_alert=False`` reads
+        it from a servo in alarm, e.g. after an Input Voltage Error)."""
+        return self.read(servo_id, "present_input_voltage", si=si, check_alert=check_alert)
 
-    def read_current(self, servo_id: ServoRef, *, si: bool = True) -> float:
+    def read_current(self, servo_id: ServoRef, *, si: bool = True,
+                     check_alert: bool = True) -> float:
         """Present Current: A (XM430 only: the XL430 has ``read_load`` instead)."""
-        return self.read(servo_id, "present_current", si=si)
+        return self.read(servo_id, "present_current", si=si, check_alert=check_alert)
 
-    def read_load(self, servo_id: ServoRef, *, si: bool = True) -> float:
+    def read_load(self, servo_id: ServoRef, *, si: bool = True,
+                  check_alert: bool = True) -> float:
         """Present Load: a fraction of the maximum torque, -1..1 (XL430 only: the XM430 has
         ``read_current``)."""
-        return self.read(servo_id, "present_load", si=si)
+        return self.read(servo_id, "present_load", si=si, check_alert=check_alert)
 
-    def read_temperature(self, servo_id: ServoRef) -> float:
-        """Present Temperature: °C (the register's unit is 1 °C).
+    def read_temperature(self, servo_id: ServoRef, *, check_alert: bool = True) -> float:
+        """Present Temperature: °C (the register's unit is 1 °C; ``check_alert=False`` reads it
+        from a servo in alarm, e.g. one that overheated).
 
         >>> 0 < ServoBus("sim").read_temperature("waist") < 80
         True
         """
-        return self.read(servo_id, "present_temperature", si=True)
+        return self.read(servo_id, "present_temperature", si=True, check_alert=check_alert)

@@ -118,9 +118,10 @@ class ServoAccessError(ServoError):
     """Access Error (0x07): a read-only register, or an EEPROM register while torque is on."""
 
 
-class ServoRangeError(ServoError):
+class ServoRangeError(ServoError, ValueError):
     """A value outside a register's range or limits (checked before sending, or Data Range/Limit
-    Error from the servo)."""
+    Error from the servo). Also a ValueError, as every wrong value is: ``except ValueError``
+    catches a goal beyond a joint limit as it catches a NaN goal."""
 
 
 class ServoHardwareError(ServoError):

@@ -62,6 +62,17 @@ def _is_pty(name: str) -> bool:
     return real.startswith(("/dev/pts/", "/dev/ttys", "/dev/pty"))
 
 
+def require_open(port: sdk.PortHandler) -> None:
+    """Refuse a PortHandler nobody opened: the SDK would fail on its first packet with an
+    AttributeError (or, for a closed one, a write that looks like an unplugged U2D2)."""
+    if getattr(port, "is_open", True) is False:
+        name = port.getPortName()
+        other = "" if name == "sim" else f", or give the device name, ServoBus({name!r}), and " \
+            f"the bus opens it"
+        raise PortError(f"port: the PortHandler for {name} is not open; call port.openPort() "
+                        f"first{other}")
+
+
 class Transactions:
     """The port half of ServoBus: lock, retries, failures, reconnecting."""
 
@@ -123,6 +134,8 @@ class Transactions:
             if port is not None and not isinstance(port, (str, sdk.PortHandler)):
                 raise ArgumentTypeError(f"port: {port!r} is neither a device name nor a "
                                         f"dynamixel_sdk PortHandler")
+            if port is not None and not isinstance(port, str):
+                require_open(port)
             baud = self.baud_rate
             self._close_quietly()
             if port is None:
