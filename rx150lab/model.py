@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -50,28 +51,24 @@ def _frozen(a) -> np.ndarray:
     return arr
 
 
-@dataclass(frozen=True)
-class DHRow:
+class DHRow(NamedTuple):
     """One row of a DH table: ``theta = q_i + theta_offset``; lengths in m, angles in rad.
 
     The same four fields serve both conventions. In the standard (distal) convention ``a`` and
     ``alpha`` belong to link i (applied after the joint); in the modified (Craig) convention they
-    are a_{i-1} and alpha_{i-1} (applied before it).
+    are a_{i-1} and alpha_{i-1} (applied before it). A row is a tuple of four numbers, so a table
+    travels as plain data wherever a list of rows does (a lab check, ``np.array(table)``).
+
+    >>> RX150.dh_table[0]
+    DHRow(theta_offset=0.0, d=0.10457, a=0.0, alpha=-1.5707963267948966)
+    >>> RX150.dh_table[0] == (0.0, 0.10457, 0.0, -math.pi / 2)
+    True
     """
 
     theta_offset: float
     d: float
     a: float
     alpha: float
-
-    def __iter__(self):
-        return iter((self.theta_offset, self.d, self.a, self.alpha))
-
-    def __len__(self) -> int:
-        return 4
-
-    def __getitem__(self, i):
-        return tuple(self)[i]
 
 
 @dataclass(frozen=True)

@@ -118,3 +118,13 @@ def test_thesis_table_looks_right_at_home_and_is_wrong_elsewhere():
     # lifting the shoulder 90° shows it plainly: the real arm pivots 14.5 cm lower
     q = np.array([0, -math.pi / 2, 0, 0, 0])
     assert np.linalg.norm(thesis_fk_in_interbotix_signs(q[None])[0, :3, 3] - fk(q)[:3, 3]) > 0.1
+
+
+def test_a_dh_table_travels_as_plain_data():
+    """A lab function may return RX150.dh_table itself: its rows are tuples of floats, which the
+    grader's plain-data channel carries (a dataclass row could not cross it)."""
+    from rx150lab.check.plain import dumps, loads
+
+    assert loads(dumps(RX150.dh_table)) == [list(row) for row in RX150.dh_table]
+    assert RX150.dh_table[1] == (-PHI, 0.0, RX150.dh_table[1].a, 0.0)
+    assert_allclose(np.array(RX150.dh_table), np.array([tuple(r) for r in RX150.dh_table]))
