@@ -36,7 +36,16 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .units import VELOCITY_UNIT_RPM, velocity_profile_accel_time, velocity_units_to_rad_s
+from . import arguments
+
+# the register's limit, from the bus's control table: one constant for the bus and this model
+from .dynamixel.control_table import TIME_BASED_PROFILE_MAX_MS
+from .units import (
+    PROFILE_MAX,
+    VELOCITY_UNIT_RPM,
+    velocity_profile_accel_time,
+    velocity_units_to_rad_s,
+)
 
 __all__ = [
     "STEP", "RECTANGULAR", "TRIANGULAR", "TRAPEZOIDAL", "SHAPE_NAMES",
@@ -49,10 +58,8 @@ __all__ = [
 STEP, RECTANGULAR, TRIANGULAR, TRAPEZOIDAL = 0, 1, 2, 3
 SHAPE_NAMES = {STEP: "step", RECTANGULAR: "rectangular", TRIANGULAR: "triangular",
                TRAPEZOIDAL: "trapezoidal"}
-#: In a time-based profile Profile Velocity/Acceleration are ms, at most this (e-manual)
-TIME_BASED_PROFILE_MAX_MS = 32737
 #: Largest value the Profile Velocity / Profile Acceleration registers accept
-PROFILE_REGISTER_MAX = 32767
+PROFILE_REGISTER_MAX = PROFILE_MAX
 #: rad/s per Profile Velocity unit (0.229 rev/min)
 VELOCITY_UNIT_RAD_S = float(velocity_units_to_rad_s(1.0))
 #: the e-manual's ramp time per PV/PA in velocity-based mode: t1 = 64 ms · PV / PA
@@ -143,26 +150,14 @@ def _sign(x: float) -> float:
 
 
 def _number(name: str, value, *, positive: bool = False, allow_inf: bool = False) -> float:
-    """A real number argument, or a ValueError naming it."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name} must be a number, got {type(value).__name__} {value!r}")
-    x = float(value)
-    if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
-        what = "a finite number or inf" if allow_inf else "a finite number"
-        raise ValueError(f"{name} must be {what}, got {value!r}")
-    if positive and not x > 0:
-        raise ValueError(f"{name} must be positive, got {value!r}")
-    return x
+    """A real number argument (``rx150lab.arguments``' checks, named ``name``)."""
+    if positive:
+        return arguments.positive(value, name, allow_inf=allow_inf)
+    return arguments.real_scalar(value, name, allow_inf=allow_inf)
 
 
 def _register(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be a register value (an int), got "
-                        f"{type(value).__name__} {value!r}")
-    v = int(value)
-    if not 0 <= v <= PROFILE_REGISTER_MAX:
-        raise ValueError(f"{name} = {v} is outside the register's range 0-{PROFILE_REGISTER_MAX}")
-    return v
+    return arguments.integer(value, name, "a register value", lo=0, hi=PROFILE_REGISTER_MAX)
 
 
 def plan_move(p0: float, v0: float, p1: float, v_max: float, a_max: float,
@@ -322,7 +317,9 @@ def profile_move(p0: float, v0: float, p1: float, profile_velocity: int,
     From rest this is exactly the e-manual's profile. A new goal while moving continues from the
     present velocity (the e-manual's "velocity override"): it brakes at the profile acceleration
     if it moves away from the goal or cannot stop in time, then runs an ordinary trapezoid; in
-    time-based mode it uses the peak velocity and acceleration the profile would use from rest.
+    time-based mode it uses the peak velocity and acceleration the profile would use from rest,
+    and when it must brake it sheds its speed within the ramp time (Profile Acceleration ms) and
+    then makes the new move from rest, in Profile Velocity ms.
 
     >>> m = profile_move(0.0, 0.0, 100.0, 0, 0, time_based=False, speed_cap=50.0)   # a step
     >>> SHAPE_NAMES[m.shape], m.end
@@ -351,11 +348,26 @@ def _profile_move(p0: float, v0: float, p1: float, pv: int, pa: int, time_based:
         t3_ms = min(pv, TIME_BASED_PROFILE_MAX_MS)
         t3, t1 = t3_ms / 1000, min(pa, t3_ms / 2) / 1000
         dist = abs(p1 - p0)
-        if dist < 1e-9:
+        moving = abs(v0) >= _REST
+        if dist < 1e-9 and not moving:
             return Motion([], t0, p1, 0.0, STEP)
         v_need = dist / (t3 - t1)
         vp = min(v_need, cap)
         a = math.inf if t1 == 0 else vp / t1
+        u = v0 * (_sign(p1 - p0) or _sign(v0))   # speed towards the goal
+        if moving and t1 > 0 and (u < 0 or not u * u <= 2 * a * dist * (1 + 1e-9) + 1e-12):
+            # Away from the goal, or too fast to stop on it. The acceleration above is sized for
+            # the new distance (a goal 1 mm ahead would mean braking for minutes, miles past it):
+            # shed the present speed within the ramp time instead, then make the new goal's
+            # move from rest.
+            a_brake = max(a, abs(v0) / t1)
+            tb = abs(v0) / a_brake
+            brake = _Segment(t0, t0 + tb, p0, v0, -_sign(v0) * a_brake)
+            p_stop = p0 + 0.5 * v0 * tb
+            rest = _profile_move(p_stop, 0.0, p1, pv, pa, True, cap, rad_per_unit, t0 + tb)
+            m = Motion([brake, *rest.segments], t0, p1, 0.0, rest.shape)
+            m.end = max(rest.end, t0 + tb)
+            return m
         m = _plan_move(p0, v0, p1, vp, a, t0)
         if v0 == 0.0 and vp == v_need and m.segments:
             # From rest the move ends at t0 + PV ms exactly (the segment sums may round past it)

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from rx150lab import servo_profile as sp
+from rx150lab import units
 from rx150lab.units import (
     acceleration_units_to_rad_s2,
     velocity_profile_accel_time,
@@ -165,7 +166,8 @@ def test_velocity_mode_ramps_then_cruises():
     (lambda: sp.plan_move(0, 0, 1, 1, math.nan), "a_max must be"),
     (lambda: sp.plan_velocity(0, 0, math.nan, 1), "v1 must be a finite number"),
     (lambda: sp.profile_move(0, 0, 1, -1, 0, time_based=True), "profile_velocity = -1"),
-    (lambda: sp.profile_move(0, 0, 1, 40000, 0, time_based=True), "range 0-32767"),
+    (lambda: sp.profile_move(0, 0, 1, 40000, 0, time_based=True),
+     "profile_velocity = 40000: profile_velocity must be from 0 to 32767"),
     (lambda: sp.profile_move(0, 0, 1, 100, 0, time_based=True, speed_cap=0), "speed_cap"),
     (lambda: sp.profile_move(0, 0, 1, 100, 0, time_based=True, rad_per_unit=math.nan),
      "rad_per_unit"),
@@ -221,3 +223,12 @@ def test_trapezoid_profile_speed_limits_per_joint_or_shared():
     assert one.duration == each.duration == pytest.approx(0.2 + 3.0 / 2.0)
     fast = trapezoid_profile([0.0, 0.0], [3.0, 0.1], 1.0, 0.2, speed_limit=[10.0, 2.0])
     assert fast.duration == pytest.approx(1.0)  # only the joint that needs it is stretched
+
+
+def test_the_time_based_limit_is_the_control_tables_one_constant():
+    """The teaching model and the bus read the e-manual's 32737 ms from one place."""
+    from rx150lab.dynamixel import configuration, control_table
+
+    assert sp.TIME_BASED_PROFILE_MAX_MS is control_table.TIME_BASED_PROFILE_MAX_MS == 32737
+    assert configuration.MAX_PROFILE_TIME == 32.737
+    assert sp.PROFILE_REGISTER_MAX is units.PROFILE_MAX

@@ -97,6 +97,27 @@ def test_time_based_acceleration_time_is_clipped_to_half_the_move():
     assert s.register("present_position") == 3000 and s.register("moving") == 0
 
 
+@pytest.mark.parametrize("new_goal", [+3, 0, -400])   # ticks from where the servo is
+def test_a_new_goal_mid_move_brakes_within_the_ramp_time_then_goes_there(new_goal):
+    """Moving fast, a servo told to go just ahead, to where it is, or back, sheds its speed
+    within Profile Acceleration's ms, then makes the new move in Profile Velocity's: it does not
+    coast on for minutes at a deceleration sized for a few ticks (nor stop dead)."""
+    s, clock = fresh_servo(drive_mode=4)
+    start_move(s, 3500, 1000, 300)
+    clock.set(0.5)                                   # cruising
+    here, v = s.register("present_position"), s.register("present_velocity")
+    assert v > 0
+    assert w4(s, 116, here + new_goal) == 0
+    clock.set(0.5 + 0.3)                             # one ramp time later: stopped
+    assert abs(s.register("present_velocity")) <= abs(v) * 0.05
+    overshoot = s.register("present_position") - here
+    v_ticks = v * TICKS_PER_S_PER_UNIT
+    assert 0 < overshoot <= v_ticks * 0.3 / 2 + 1    # the braking ramp's distance
+    clock.set(0.5 + 0.3 + 1.0)                       # and the new move done
+    assert s.register("present_position") == here + new_goal
+    assert s.register("moving") == 0
+
+
 def test_rectangular_profile_has_constant_velocity():
     s, clock = fresh_servo(drive_mode=4)
     p0 = s.register("present_position")
