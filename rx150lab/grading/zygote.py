@@ -29,8 +29,15 @@ PRELOAD = ["numpy", "scipy.linalg", "scipy.optimize", "sympy", "matplotlib",
            "rx150lab.check", "rx150lab.check.plain", "rx150lab.grading.fasttime"]
 
 
+class PreloadError(RuntimeError):
+    """A module the fork server preloads exists but fails to import: a broken install."""
+
+
 def preload(modules=PRELOAD) -> list[str]:
-    """Import what the labs use; returns the modules that were imported."""
+    """Import what the labs use; returns the modules that were imported. A library this install
+    lacks is skipped; one that is there but fails to import (a broken rx150lab, a module it
+    needs gone) raises ``PreloadError``, instead of every sandbox failing later without saying
+    why."""
     import importlib
 
     done = []
@@ -38,11 +45,22 @@ def preload(modules=PRELOAD) -> list[str]:
         try:
             importlib.import_module(name)
             done.append(name)
-        except Exception:  # noqa: BLE001 - a library this install lacks, or not built yet
-            pass
+        except ModuleNotFoundError as exc:
+            missing = exc.name or ""
+            if name.startswith("rx150lab") or not (name == missing or
+                                                    name.startswith(missing + ".")):
+                raise PreloadError(_broken(name, exc)) from exc
+        except Exception as exc:  # noqa: BLE001 - whatever it is, the install is broken
+            raise PreloadError(_broken(name, exc)) from exc
     if "matplotlib.pyplot" in done:
         import matplotlib.font_manager  # noqa: F401 - build the font cache now, not per cell
     return done
+
+
+def _broken(name: str, exc: BaseException) -> str:
+    return (f"could not import {name}: {type(exc).__name__}: {exc}. The installation is broken: "
+            f"reinstall rx150lab (pip install rx150lab, or pip install -e . in a checkout) and "
+            f"grade again")
 
 
 def _reap(supervisors: set[int]) -> None:
@@ -123,7 +141,11 @@ def main() -> None:
     if not os.environ.get("MPLCONFIGDIR"):  # the grader passes its own (and removes it)
         os.environ["MPLCONFIGDIR"] = tempfile.mkdtemp(prefix="rx150lab-mpl-")
     t0 = time.perf_counter()
-    loaded = preload()
+    try:
+        loaded = preload()
+    except PreloadError as exc:  # one line the grader shows, not a traceback
+        print(f"rx150lab.grading.zygote: {exc}", file=sys.stderr, flush=True)
+        sys.exit(1)
     sock = socket.socket(fileno=3)
     sock.send(json.dumps({"ready": True, "preload_s": time.perf_counter() - t0,
                           "modules": loaded, "landlock": confine.landlock_abi(),
