@@ -289,10 +289,9 @@ def servo_speed_cap(no_load_speed_rpm: float, velocity_limit: int) -> float:
     (3.1415, 4.8171)
     """
     cap_rpm = _number("no_load_speed_rpm", no_load_speed_rpm, positive=True)
-    if isinstance(velocity_limit, bool) or not isinstance(velocity_limit, (int, np.integer)) \
-            or velocity_limit < 0:
-        raise ValueError(f"velocity_limit must be a register value >= 0, got {velocity_limit!r}")
-    return _servo_speed_cap(cap_rpm, int(velocity_limit))
+    velocity_limit = arguments.integer(velocity_limit, "velocity_limit", "a register value",
+                                       lo=0)
+    return _servo_speed_cap(cap_rpm, velocity_limit)
 
 
 def _servo_speed_cap(no_load_speed_rpm: float, velocity_limit: int) -> float:

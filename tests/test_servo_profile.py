@@ -195,11 +195,11 @@ def test_wrong_types_are_refused_by_name(call, match):
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"moving_time": math.nan}, "moving_time must be a finite time"),
-    ({"moving_time": math.inf}, "moving_time must be a finite time"),
-    ({"moving_time": 40.0}, "at most 32.767 s"),
-    ({"accel_time": -0.1}, "accel_time cannot be negative"),
-    ({"moving_time": "2"}, "moving_time must be a number"),
+    ({"moving_time": math.nan}, "^moving_time = nan: moving_time must be a time, a finite"),
+    ({"moving_time": math.inf}, "^moving_time = inf: moving_time must be a time, a finite"),
+    ({"moving_time": 40.0}, "^moving_time = 40 s: moving_time must be between 0 and 32.767 s"),
+    ({"accel_time": -0.1}, "^accel_time = -0.1 s: accel_time must be between 0 and"),
+    ({"moving_time": "2"}, "^moving_time = '2': moving_time must be a time .*, not str"),
     ({"q1": [math.nan]}, "must be finite"),
     ({"q1": [1.0, 2.0]}, "same shape"),
     ({"speed_limit": 0.0}, "speed_limit must be positive"),

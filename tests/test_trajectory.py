@@ -386,7 +386,8 @@ def test_trapezoid_rectangular_and_step():
 def test_trapezoid_times_are_whole_milliseconds_like_the_registers():
     # 1.0004 s is written as Profile Velocity 1000 ms; the servo moves for 1.000 s
     assert trapezoid_profile([0.0], [1.0], 1.0004, 0.2).duration == pytest.approx(1.0)
-    with pytest.raises(TrajectoryError, match="negative"):
+    with pytest.raises(TrajectoryError, match=r"^moving_time = -1 s: moving_time must be between "
+                                              r"0 and 32\.767 s"):
         trapezoid_profile([0.0], [1.0], -1.0, 0.2)
 
 

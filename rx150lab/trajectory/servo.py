@@ -17,7 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import servo_profile
+from .. import arguments, servo_profile
 from ..model import RX150
 from ..units import seconds_to_profile_ms
 from .core import Trajectory, _from_evaluator, _States, _times
@@ -94,15 +94,11 @@ def trapezoid_profile(q0: ArrayLike, q1: ArrayLike, moving_time: float, accel_ti
         raise TrajectoryError(f"q0 and q1 must be finite, got q0 = {q0.tolist()}, "
                               f"q1 = {q1.tolist()}")
     limit_s = servo_profile.PROFILE_REGISTER_MAX / 1000
-    for name, value in (("moving_time", moving_time), ("accel_time", accel_time)):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer,
-                                                             np.floating)):
-            raise TrajectoryError(f"{name} must be a number of seconds, got {value!r}")
-        if value < 0:
-            raise TrajectoryError(f"{name} cannot be negative, got {value!r} s")
-        if not value <= limit_s:  # NaN fails this too
-            raise TrajectoryError(f"{name} must be a finite time of at most {limit_s:g} s (what "
-                                  f"the profile registers hold, in ms), got {value!r}")
+    moving_time, accel_time = (
+        arguments.real_scalar(value, name, "a time", lo=0.0, hi=limit_s, unit="s",
+                              hint="the profile registers hold whole ms up to that",
+                              errors=TrajectoryError)
+        for name, value in (("moving_time", moving_time), ("accel_time", accel_time)))
     pv = int(seconds_to_profile_ms(moving_time))
     pa = int(seconds_to_profile_ms(accel_time))
     caps = _speed_limits(speed_limit, q0.size)
