@@ -93,7 +93,8 @@ def test_si_to_register_refuses_what_no_register_holds():
         si_to_register("profile_velocity", math.inf, time_based=True)
     with pytest.raises(ArgumentError, match=r"1e\+30 rad is far outside any value"):
         si_to_register("goal_position", 1e30)
-    with pytest.raises(ArgumentTypeError, match=r"'0.5' is not a number"):
+    with pytest.raises(ArgumentTypeError, match=r"^goal_position = '0.5': goal_position must be "
+                                                r"a value in rad, not str$"):
         si_to_register("goal_position", "0.5")
     with pytest.raises(ArgumentError, match=r"12345 bps is not an X-series baud rate"):
         si_to_register("baud_rate", 12345)

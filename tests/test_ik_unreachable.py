@@ -150,3 +150,15 @@ def test_a_start_configuration_far_beyond_any_joint_angle_is_refused_by_name():
         ik.solve([0.2, 0.0, 0.2], q0=[0.0, 0.0, 0.0, 0.0, 2.0 ** 512])
     with pytest.raises(ValueError, match=r"^q0\[0\] = -1e\+07 rad"):
         ik.solve([0.2, 0.0, 0.2], q0=np.array([-1e7, 0, 0, 0, 0.0]))
+
+
+def test_a_target_on_the_workspaces_edge_within_tolerance_is_a_success():
+    """The closed form's branches miss this target by a hair, and the nearest reachable point is
+    0.94 µm from it: within tol_position, so the answer is a success (it used to be a failure
+    whose reason said it was within tolerance)."""
+    p = np.array([-0.09375, 0.0, 0.21875])
+    res = ik.solve(p)
+    assert res.success, res.reason
+    assert RX150.within_limits(res.q, tol=0.0)
+    ep = float(np.linalg.norm(fk(res.q)[:3, 3] - p))
+    assert ep == pytest.approx(res.position_error, abs=1e-12) and ep <= 1e-6

@@ -225,10 +225,9 @@ def _position_failure(p, q_ref, s_ref, tol_p) -> IKResult:
     q, ep = nearest_position(p, q_ref)
     x, y, z, _ = _fk_math(*q)
     nearest = f"The best attempt goes to the nearest point the arm can reach, {_fmt_p((x, y, z))}."
-    if ep <= tol_p:
-        reason = (f"{where}: the closed form gets to {ep:.2g} m of it, not within tol_position "
-                  f"= {tol_p:g} m. {nearest}")
-        return IKResult(np.array(q), False, ep, 0.0, 0, reason, "analytic")
+    if ep <= tol_p:   # on the edge of the workspace: the nearest point is within tolerance
+        return IKResult(np.array(q), True, ep, 0.0, 0, f"solved: closed form, the nearest "
+                        f"point the arm can reach, {ep:.2g} m away", "analytic")
     if d > MAX_REACH:
         pointing = "" if ep <= d - MAX_REACH + 1e-6 else (
             "; the joint limits keep the stretched arm from pointing straight at it")
