@@ -34,9 +34,9 @@ import numpy as np
 from dynamixel_sdk.robotis_def import COMM_SUCCESS
 from numpy.typing import ArrayLike
 
+from .. import arguments
 from ..model import RX150, ArmModel
-from . import arguments
-from .arguments import Ids, ServoRef
+from . import servo_ids
 from .configuration import Configuration
 from .control_table import (
     EEPROM_LAST_ADDRESS,
@@ -52,6 +52,7 @@ from .control_table import (
     suggest_registers,
 )
 from .errors import (
+    ARGUMENT_ERRORS,
     ArgumentError,
     ArgumentTypeError,
     DynamixelError,
@@ -78,7 +79,8 @@ from .register_units import (
     si_unit,
 )
 from .scan import ScanHit, Scanning, ServoInfo
-from .transactions import Transactions
+from .servo_ids import Ids, ServoRef
+from .transactions import Transactions, require_open
 
 __all__ = [
     "ServoBus",
@@ -122,7 +124,8 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         if not isinstance(model, ArmModel):
             raise ArgumentTypeError(f"model: {model!r} is not an ArmModel (such as RX150)")
         self.model = model
-        self.retries = arguments.integer(retries, "retries", *RETRIES)
+        self.retries = arguments.integer(retries, "retries", lo=RETRIES[0], hi=RETRIES[1],
+                                         errors=ARGUMENT_ERRORS)
         if isinstance(port, str):
             from .port import open_port
 
@@ -130,6 +133,8 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         elif not all(hasattr(port, m) for m in ("writePort", "readPort", "setBaudRate")):
             raise ArgumentTypeError(f"port: {port!r} is neither a port name ('sim', "
                                     f"'/dev/ttyUSB0') nor a dynamixel_sdk PortHandler")
+        else:
+            require_open(port)
         self._init_transactions(port)
         self._tables: dict[int, ControlTable] = {}
         self._eeprom: dict[int, dict[str, int]] = {}   # cached EEPROM values, per servo
@@ -140,7 +145,7 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         self._sync_readers: dict[tuple, object] = {}
         self._sync_writers: dict[tuple, object] = {}
         self._valid_ids: dict[tuple, tuple[int, ...]] = {}
-        self._arm_ids = arguments.servo_ids(None, model)
+        self._arm_ids = servo_ids.servo_ids(None, model)
         if port.getBaudRate() != baud_rate:
             from .port import SDK_BAUD_RATES
 
@@ -163,7 +168,7 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
             hit = self._valid_ids.get(key)
             if hit is not None:
                 return hit
-        out = arguments.servo_ids(ids, self.model)
+        out = servo_ids.servo_ids(ids, self.model)
         if plain and len(self._valid_ids) < 256:
             self._valid_ids[key] = out
         return out
@@ -172,7 +177,7 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         """One servo ID, from an ID or a joint name ("shoulder" -> 2)."""
         if type(servo_id) is int and 0 <= servo_id <= MAX_ID:
             return servo_id
-        return arguments.servo_id(servo_id, self.model, what)
+        return servo_ids.servo_id(servo_id, self.model, what)
 
     def _forget(self, servo_id: int) -> None:
         """Drop what is cached about a servo (after a reboot, reset or ID change)."""
@@ -304,7 +309,7 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         if isinstance(register, Register):
             return
         if not isinstance(register, str):
-            raise ArgumentTypeError(f"register: {arguments.brief(register)} is not a register "
+            raise ArgumentTypeError(f"register: {arguments.show(register)} is not a register "
                                     f"name; give one such as 'present_position'")
         if register not in _KNOWN:
             raise UnknownRegister(servo_id, f"no servo register is called {register!r}."
@@ -388,7 +393,7 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
                 raise type(exc)(f"{servo_label(servo_id)}: {exc}") from None
         lo, hi = self._limit_range(servo_id, reg)
         if not lo <= raw <= hi:
-            shown = given or arguments.brief(raw, 30)
+            shown = given or arguments.show(raw, 30)
             raise ServoRangeError(
                 servo_id, f"{servo_label(servo_id)}: {shown} is outside {reg.name}'s allowed "
                           f"range {self._range_text(servo_id, reg, lo, hi)}; nothing was sent.")
@@ -483,8 +488,10 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
                    check_alert: bool = True) -> bytes:
         """``length`` raw bytes of the control table from ``address``, in one Read."""
         servo_id = self._sid(servo_id)
-        address = arguments.integer(address, "address", 0, TABLE_SIZE - 1)
-        length = arguments.integer(length, "length", 1, TABLE_SIZE - address)
+        address = arguments.integer(address, "address", lo=0, hi=TABLE_SIZE - 1,
+                                    errors=ARGUMENT_ERRORS)
+        length = arguments.integer(length, "length", lo=1, hi=TABLE_SIZE - address,
+                                   errors=ARGUMENT_ERRORS)
         what = f"{length} bytes at address {address}"
         data, _ = self._transact(servo_id, self._txrx(servo_id, "readTxRx", address, length),
                                  what=what, check_alert=check_alert,
@@ -543,11 +550,14 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
 
     # -- the named readings, in SI --
 
-    def read_positions(self, ids: Ids = None, *, fast: bool = False, si: bool = True) -> np.ndarray:
+    def read_positions(self, ids: Ids = None, *, fast: bool = False, si: bool = True,
+                       check_alert: bool = True) -> np.ndarray:
         """Present Position of several servos in one Sync Read: rad (ticks with ``si=False``).
         ``ids=None`` is the arm's joints, so ``fk(bus.read_positions())`` works; add the
-        gripper by name or ID (``ids="all"``: all six)."""
-        return self.sync_read(ids, "present_position", si=si, fast=fast)
+        gripper by name or ID (``ids="all"``: all six). Like every named reading, it raises
+        ``ServoHardwareError`` for a servo in alarm unless ``check_alert=False`` (to see where a
+        tripped arm stands)."""
+        return self.sync_read(ids, "present_position", si=si, fast=fast, check_alert=check_alert)
 
     def write_positions(self, ids: Ids, positions: ArrayLike, *, si: bool = True) -> None:
         """Goal Position of several servos in one Sync Write: rad (ticks with ``si=False``),
@@ -555,27 +565,33 @@ class ServoBus(Configuration, Maintenance, GroupTransfers, Scanning, Transaction
         ``ids=None`` is the arm's joints."""
         self._sync_write(ids, "goal_position", positions, si, "positions")
 
-    def read_velocities(self, ids: Ids = None, *, si: bool = True) -> np.ndarray:
+    def read_velocities(self, ids: Ids = None, *, si: bool = True,
+                        check_alert: bool = True) -> np.ndarray:
         """Present Velocity of several servos: rad/s (0.229 rev/min units with ``si=False``)."""
-        return self.sync_read(ids, "present_velocity", si=si)
+        return self.sync_read(ids, "present_velocity", si=si, check_alert=check_alert)
 
-    def read_voltage(self, servo_id: ServoRef, *, si: bool = True) -> float:
-        """Present Input Voltage: V (0.1 V units with ``si=False``)."""
-        return self.read(servo_id, "present_input_voltage", si=si)
+    def read_voltage(self, servo_id: ServoRef, *, si: bool = True,
+                     check_alert: bool = True) -> float:
+        """Present Input Voltage: V (0.1 V units with ``si=False``; ``check_alert=False`` reads
+        it from a servo in alarm, e.g. after an Input Voltage Error)."""
+        return self.read(servo_id, "present_input_voltage", si=si, check_alert=check_alert)
 
-    def read_current(self, servo_id: ServoRef, *, si: bool = True) -> float:
+    def read_current(self, servo_id: ServoRef, *, si: bool = True,
+                     check_alert: bool = True) -> float:
         """Present Current: A (XM430 only: the XL430 has ``read_load`` instead)."""
-        return self.read(servo_id, "present_current", si=si)
+        return self.read(servo_id, "present_current", si=si, check_alert=check_alert)
 
-    def read_load(self, servo_id: ServoRef, *, si: bool = True) -> float:
+    def read_load(self, servo_id: ServoRef, *, si: bool = True,
+                  check_alert: bool = True) -> float:
         """Present Load: a fraction of the maximum torque, -1..1 (XL430 only: the XM430 has
         ``read_current``)."""
-        return self.read(servo_id, "present_load", si=si)
+        return self.read(servo_id, "present_load", si=si, check_alert=check_alert)
 
-    def read_temperature(self, servo_id: ServoRef) -> float:
-        """Present Temperature: °C (the register's unit is 1 °C).
+    def read_temperature(self, servo_id: ServoRef, *, check_alert: bool = True) -> float:
+        """Present Temperature: °C (the register's unit is 1 °C; ``check_alert=False`` reads it
+        from a servo in alarm, e.g. one that overheated).
 
         >>> 0 < ServoBus("sim").read_temperature("waist") < 80
         True
         """
-        return self.read(servo_id, "present_temperature", si=True)
+        return self.read(servo_id, "present_temperature", si=True, check_alert=check_alert)
