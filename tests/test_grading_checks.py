@@ -349,24 +349,40 @@ def test_broken_suite_options_say_what_is_wrong(tmp_path, body, words):
 
 
 @linux
-def test_replies_on_the_graders_buses_may_be_late(tmp_path):
-    # the grader's simulated bus answers from another process: on a loaded machine a reply
-    # may come after the SDK's 34 ms, so its ports in the sandbox wait at least 250 ms
+def test_replies_on_the_graders_buses_may_be_late_but_a_quiet_bus_times_out_at_once(tmp_path):
+    # the grader's simulated bus answers from another process: on a loaded machine a reply may
+    # come after the SDK's 34 ms, so while one may still come (here: unread) its ports in the
+    # sandbox wait at least 250 ms; once every byte sent was handled and every byte answered
+    # read or flushed, nothing can come, and a ping of an absent ID times out at once, the
+    # submission's clock moving on by the SDK's timeout (as a real bus takes)
     (tmp_path / "checks" / "lab90").mkdir(parents=True)
     (tmp_path / "checks" / "lab90" / "checks.py").write_text(
         "from rx150lab.grading import SimBusWorld, TaskCheck\n"
-        "CHECKS = [TaskCheck('t', 'timeouts', world=SimBusWorld, timeout_s=20,\n"
-        "                    verify=lambda o: None if o['returned'] == [250.0, 34.0] else\n"
-        "                    str(o['returned']))]\n")
-    body = '''import dynamixel_sdk as sdk
+        "def verify(o):\n"
+        "    late, result, other, waited = o['returned']\n"
+        "    ok = late == 250.0 and result == -3001 and other == 34.0 and 0.03 < waited < 5\n"
+        "    return None if ok else str(o['returned'])\n"
+        "CHECKS = [TaskCheck('t', 'timeouts', world=SimBusWorld, timeout_s=20, verify=verify)]\n")
+    body = '''import time
+import dynamixel_sdk as sdk
+from rx150lab.dynamixel import protocol
 def timeouts(device):
-    found = []
-    for name in (device, "/dev/null"):
-        port = sdk.PortHandler(name)
-        port.setPacketTimeout(0)
-        port.isPacketTimeout()
-        found.append(round(port.packet_timeout, 3))
-    return found'''
+    port = sdk.PortHandler(device)
+    port.openPort()
+    port.writePort(list(protocol.ping(1)))
+    while port.getBytesAvailable() < 14:   # the reply is there, unread
+        pass
+    port.setPacketTimeout(0)
+    port.isPacketTimeout()
+    late = round(port.packet_timeout, 3)
+    port.clearPort()                       # now nothing is on its way
+    t0 = time.monotonic()
+    _, result, _ = sdk.PacketHandler(2.0).ping(port, 77)
+    waited = time.monotonic() - t0
+    other = sdk.PortHandler("/dev/null")
+    other.setPacketTimeout(0)
+    other.isPacketTimeout()
+    return [late, result, round(other.packet_timeout, 3), waited]'''
     nb = tmp_path / "sub.ipynb"
     nbformat.write(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(body)]), nb)
     batch = grade_batch("90", [nb], tmp_path / "out", checks_dir=tmp_path / "checks",

@@ -16,6 +16,14 @@ counts the bytes the sandbox wrote to its serial ports and the bytes the grader'
 have handled; a sleep first waits (real time, briefly) until the simulators have caught up, and
 the grader waits for the same before it observes a world.
 
+The same counts tell the sandbox when a reply can no longer come: once every byte it sent has
+been handled and every byte the simulators answered (counted once written back) has been read
+or flushed, the bus is **quiet**, and a read still waiting for a status packet (a ping of an
+ID nobody has, a reply from the new ID after a change of ID) has timed out for good. The
+sandbox's ports then time out at once and the submission's clock moves on by what was left of
+the SDK's timeout, as on a real bus; without it, each such read waits out a generous real-time
+floor (``rx150lab.grading.sandbox``), for replies a loaded machine may schedule late.
+
 What stays real: the grader's limits (cell, call and submission wall times are the real
 clock's), sleeps in other threads (a thread that sleeps in a loop would otherwise spin), and
 busy loops, which take the time they take. A lab whose code needs real time (a trajectory
@@ -45,9 +53,10 @@ import time
 __all__ = ["ClockFile", "SubmissionClock", "SubmissionTime", "install", "SYNC_TIMEOUT_S"]
 
 # the offset twice (a reader that sees two different copies caught a write half-way), the
-# bytes written by the sandbox, the bytes handled by the grader's simulators
-_LAYOUT = struct.Struct("<ddQQ")
-_OFFSET_A, _OFFSET_B, _WRITTEN, _PROCESSED = (0, 8, 16, 24)
+# bytes written by the sandbox, the bytes handled by the grader's simulators, the bytes of
+# their replies written back, the bytes the sandbox read (or flushed) from its ports
+_LAYOUT = struct.Struct("<ddQQQQ")
+_OFFSET_A, _OFFSET_B, _WRITTEN, _PROCESSED, _REPLIED, _READ = (0, 8, 16, 24, 32, 40)
 _U64 = struct.Struct("<Q")
 _F64 = struct.Struct("<d")
 #: the longest a sleep (or the grader) waits for the simulators to handle what was sent, s
@@ -59,7 +68,7 @@ def _map(path: str, create: bool) -> mmap.mmap:
     fd = os.open(path, flags, 0o600)
     try:
         if create:
-            os.write(fd, _LAYOUT.pack(0.0, 0.0, 0, 0))
+            os.write(fd, _LAYOUT.pack(0.0, 0.0, 0, 0, 0, 0))
         return mmap.mmap(fd, _LAYOUT.size)
     finally:
         os.close(fd)
@@ -82,6 +91,7 @@ class ClockFile:
         self._lock = threading.Lock()
         self._offset = 0.0
         self._processed = 0
+        self._replied = 0
 
     def offset(self) -> float:
         """The submission's offset from the real clock (s), never less than it was."""
@@ -89,9 +99,14 @@ class ClockFile:
             self._offset = _read_offset(self._map, self._offset)
             return self._offset
 
-    def processed(self, n: int) -> None:
-        """The grader's simulators have handled ``n`` more bytes from the sandbox."""
+    def processed(self, n: int, replied: int = 0) -> None:
+        """The grader's simulators have handled ``n`` more bytes from the sandbox and written
+        ``replied`` bytes of status packets back (call it once they are written: the sandbox
+        takes a bus whose counts agree for one where no reply can still come)."""
         with self._lock:
+            # the replies first: a sandbox that sees the new `processed` sees them too
+            self._replied += replied
+            _U64.pack_into(self._map, _REPLIED, self._replied % 2**64)
             self._processed += n
             _U64.pack_into(self._map, _PROCESSED, self._processed % 2**64)
 
@@ -114,7 +129,8 @@ class ClockFile:
 
 class SubmissionClock:
     """``now()`` = the real monotonic clock + the submission's offset; never goes back.
-    ``processed(n)`` is for the simulator that runs on it (``SimBusWorld`` calls it)."""
+    ``processed(n, replied)`` is for the simulators that run on it (the task worlds' pty
+    servers call it, ``rx150lab.grading.tasks``)."""
 
     def __init__(self, source: ClockFile):
         self._source = source
@@ -125,8 +141,8 @@ class SubmissionClock:
         self._last = max(self._last, t)
         return self._last
 
-    def processed(self, n: int) -> None:
-        self._source.processed(n)
+    def processed(self, n: int, replied: int = 0) -> None:
+        self._source.processed(n, replied)
 
     def __repr__(self) -> str:
         return f"SubmissionClock({self._source.path!r})"
@@ -151,10 +167,12 @@ class SubmissionTime:
     """The sandbox's end: the submission's clock, continuing from the offset in the file (a
     restarted sandbox carries on where the last one stopped), and the bytes it wrote."""
 
-    def __init__(self, path: str):
+    def __init__(self, path: str, fast: bool = True):
         self._map = _map(path, create=False)
+        self.fast = fast
         self.offset = _read_offset(self._map, 0.0)
         (self._written,) = _U64.unpack_from(self._map, _WRITTEN)
+        (self._read,) = _U64.unpack_from(self._map, _READ)
         self._real_sleep = time.sleep
         self._real_monotonic = time.monotonic
         self._main = threading.main_thread()
@@ -164,6 +182,18 @@ class SubmissionTime:
         """The code wrote ``n`` bytes to a serial port (a grader's simulator reads them)."""
         self._written += n
         _U64.pack_into(self._map, _WRITTEN, self._written % 2**64)
+
+    def read(self, n: int) -> None:
+        """The code read (or flushed) ``n`` bytes from a serial port."""
+        self._read += n
+        _U64.pack_into(self._map, _READ, self._read % 2**64)
+
+    def quiet(self) -> bool:
+        """No reply can still arrive: the simulators have handled every byte the code sent, and
+        the code has read (or flushed) every byte they answered."""
+        (processed,) = _U64.unpack_from(self._map, _PROCESSED)
+        (replied,) = _U64.unpack_from(self._map, _REPLIED)
+        return processed == self._written % 2**64 and replied == self._read % 2**64
 
     def _wait_for_simulators(self) -> None:
         deadline = self._real_monotonic() + SYNC_TIMEOUT_S
@@ -188,28 +218,46 @@ class SubmissionTime:
         self._real_sleep(0)   # still a point where other threads may run
 
 
-def _count_serial_writes(clock: SubmissionTime) -> None:
-    """Count what the code writes through pyserial (the DYNAMIXEL SDK's ports do)."""
+def _count_serial_io(clock: SubmissionTime) -> None:
+    """Count what the code writes, reads and flushes through pyserial (the DYNAMIXEL SDK's
+    ports do)."""
     try:
         import serial.serialposix as sp
     except ImportError:
         return
-    original = sp.Serial.write
+    write, read, flush = sp.Serial.write, sp.Serial.read, sp.Serial.reset_input_buffer
 
-    def write(self, data):
-        n = original(self, data)
+    def counted_write(self, data):
+        n = write(self, data)
         clock.wrote(int(n or 0))
         return n
 
-    sp.Serial.write = write
+    def counted_read(self, size=1):
+        data = read(self, size)
+        clock.read(len(data))
+        return data
+
+    def counted_flush(self):
+        # what is waiting now is dropped; a byte arriving in between goes uncounted, and the bus
+        # then never looks quiet again: slower timeouts, never a wrong one
+        try:
+            waiting = self.in_waiting
+        except Exception:  # noqa: BLE001 - a closed port: flush() raises its own error
+            waiting = 0
+        flush(self)
+        clock.read(int(waiting))
+
+    sp.Serial.write = counted_write
+    sp.Serial.read = counted_read
+    sp.Serial.reset_input_buffer = counted_flush
 
 
 def install(path: str, fast: bool = True) -> SubmissionTime:
     """Put this process (the sandbox's worker) on the submission's time (module docstring);
-    with ``fast=False`` only count the serial writes (the grader then observes a world once
-    they are handled) and leave time alone."""
-    clock = SubmissionTime(path)
-    _count_serial_writes(clock)
+    with ``fast=False`` only count the serial traffic (the grader then observes a world once
+    what was sent is handled) and leave time alone."""
+    clock = SubmissionTime(path, fast=fast)
+    _count_serial_io(clock)
     if not fast:
         return clock
     real = {name: getattr(time, name) for name in

@@ -236,7 +236,6 @@ def _confine(job: dict) -> int:
     os.chdir(scratch)
     sys.dont_write_bytecode = True
     _refuse_real_ports(set(job.get("devices", [])))
-    _patient_ports(set(job.get("devices", [])))
     return abi
 
 
@@ -288,14 +287,20 @@ def _refuse_real_ports(allowed: set[str]) -> None:
         pass
 
 
-#: the least time a reply from one of the grader's simulated buses may take (ms): they answer
-#: from the grader's process, which a loaded machine may not schedule within the SDK's 34 ms
+#: the least time a reply from one of the grader's simulated buses may take (ms) while the bus
+#: is not quiet: they answer from the grader's process, which a loaded machine may not schedule
+#: within the SDK's 34 ms
 REPLY_TIMEOUT_FLOOR_MS = 250.0
 
 
-def _patient_ports(devices: set[str]) -> None:
-    """Give replies on the grader's pty devices ``REPLY_TIMEOUT_FLOOR_MS`` (no real servo is
-    on them, so no real timing is graded; a late reply must not fail a correct answer)."""
+def _patient_ports(devices: set[str], clock=None) -> None:
+    """Make the SDK's reply timeouts on the grader's pty devices fair (no real servo is on
+    them, so no real timing is graded): once the bus is quiet (``clock.quiet()``, see
+    ``rx150lab.grading.fasttime``: every byte sent was handled, every byte answered was read)
+    no reply can still come, and a read waiting for one times out at once, the submission's
+    clock moving on by what was left of the SDK's timeout, as on a real bus; otherwise the
+    reply gets at least ``REPLY_TIMEOUT_FLOOR_MS``, so a late one does not fail a correct
+    answer."""
     try:
         import dynamixel_sdk.port_handler as ph
     except ImportError:
@@ -303,7 +308,16 @@ def _patient_ports(devices: set[str]) -> None:
     original = ph.PortHandler.isPacketTimeout
 
     def is_packet_timeout(self):
-        if self.port_name in devices and 0 < self.packet_timeout < REPLY_TIMEOUT_FLOOR_MS:
+        if self.port_name not in devices:
+            return original(self)
+        if clock is not None and clock.quiet():
+            if not clock.fast:
+                return original(self)     # real time: the SDK's own timeout, no more
+            left_ms = self.packet_timeout - (self.getCurrentTime() - self.packet_start_time)
+            if left_ms > 0:
+                time.sleep(left_ms / 1000)   # the submission's time: no wall time
+            return True
+        if 0 < self.packet_timeout < REPLY_TIMEOUT_FLOOR_MS:
             self.packet_timeout = REPLY_TIMEOUT_FLOOR_MS
         return original(self)
 
@@ -345,13 +359,15 @@ def _worker(job: dict, req_fd: int, resp_fd: int) -> None:
     requests, replies = Channel(req_fd, None), Channel(None, resp_fd)
     abi = _confine(job)
     memory = job.get("memory_bytes")
+    clock = None
     if job.get("clock_file"):   # the submission's own time (rx150lab.grading.fasttime)
         from .fasttime import install
 
         try:
-            install(job["clock_file"], fast=bool(job.get("fast_time")))
+            clock = install(job["clock_file"], fast=bool(job.get("fast_time")))
         except OSError:
             pass   # the grader's worlds then run on real time, as the code does
+    _patient_ports(set(job.get("devices", [])), clock)
     try:
         run = requests.recv()
     except ChannelError:

@@ -35,7 +35,7 @@ from typing import Any
 
 from ..check.core import validate_check
 
-__all__ = ["TaskCheck", "SimBusWorld", "make_world", "MAX_PACKETS"]
+__all__ = ["TaskCheck", "SimBusWorld", "make_world", "serve_counted", "MAX_PACKETS"]
 
 #: the most instruction packets a world's log keeps (the rest are counted)
 MAX_PACKETS = 5000
@@ -91,7 +91,7 @@ class _PacketLog:
     It wraps the bus's ``process`` (the one door every byte from the host goes through, by a
     pty or an in-process port) and decodes the same bytes with its own decoder."""
 
-    def __init__(self, bus):
+    def __init__(self, bus, count: bool = True):
         from ..dynamixel import protocol
 
         self._protocol = protocol
@@ -101,7 +101,9 @@ class _PacketLog:
         self.entries: list[dict] = []
         self.dropped = 0
         inner = bus.process
-        handled = getattr(bus.clock, "processed", None)   # a SubmissionClock counts bytes
+        # a clock that counts bytes (a SubmissionClock): counted here in process; a world
+        # served on a pty counts there instead, once the replies are written (serve_counted)
+        handled = getattr(bus.clock, "processed", None) if count else None
 
         def process(data, baud_rate):
             try:
@@ -141,6 +143,37 @@ class _PacketLog:
             elif name in ("bulk_write", "bulk_read", "fast_bulk_read"):
                 entry["ids"] = _bulk_ids(params, name == "bulk_write")
             self.entries.append(entry)
+
+
+_COUNTED_PTY = None
+
+
+def serve_counted(bus, clock=None):
+    """``rx150lab.sim.serve_pty(bus)``, telling ``clock`` (a ``SubmissionClock``: anything with
+    ``processed(n, replied)``) how many bytes each request had and how many bytes of replies it
+    wrote back, once they are written. The sandbox waits on the first count before its clock
+    jumps, and takes the two agreeing with its own for a bus where no reply can still come
+    (``rx150lab.grading.fasttime``): counted any earlier, a reply on its way would be missed."""
+    global _COUNTED_PTY
+    from ..sim.pty import PtyServer
+
+    handled = getattr(clock, "processed", None)
+    if handled is None:
+        return PtyServer(bus)
+    if _COUNTED_PTY is None:
+        class CountedPty(PtyServer):
+            def _relay(self, data: bytes) -> None:
+                out = self.bytes_out
+                try:
+                    super()._relay(data)
+                finally:
+                    self.handled(len(data), self.bytes_out - out)
+
+        _COUNTED_PTY = CountedPty
+    server = _COUNTED_PTY.__new__(_COUNTED_PTY)
+    server.handled = handled      # before the relay thread starts
+    server.__init__(bus)
+    return server
 
 
 def _bulk_ids(params: bytes, with_data: bool) -> list[int]:
@@ -183,19 +216,18 @@ class SimBusWorld:
         self.port = None
         self.log: _PacketLog | None = None
 
-    def _build(self) -> None:
+    def _build(self, on_pty: bool = False) -> None:
         from ..sim import simulated_rx150
 
         self.bus = simulated_rx150(clock=self.clock)
         if self.setup is not None:
             self.setup(self.bus)
-        self.log = _PacketLog(self.bus)   # after the setup: only what the student sends
+        # after the setup: only what the student sends
+        self.log = _PacketLog(self.bus, count=not on_pty)
 
     def start(self) -> list[str]:
-        from ..sim import serve_pty
-
-        self._build()
-        self.server = serve_pty(self.bus)
+        self._build(on_pty=True)
+        self.server = serve_counted(self.bus, self.bus.clock)
         return [self.server.path]
 
     def start_in_process(self) -> list:

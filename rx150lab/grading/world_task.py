@@ -108,11 +108,12 @@ class _Watch:
         self.errors: list[str] = []
 
     # the one door every byte from the host goes through
-    def wrap(self, bus) -> None:
+    def wrap(self, bus, count: bool = True) -> None:
         inner = bus.process
         # a grader's submission clock counts the bytes its simulators handled, so that a sleep
-        # of the submission waits until what it sent before has arrived
-        handled = getattr(self.world.clock, "processed", None)
+        # of the submission waits until what it sent before has arrived: here in process; on a
+        # pty the server counts, once the replies are written (tasks.serve_counted)
+        handled = getattr(self.world.clock, "processed", None) if count else None
 
         def process(data, baud_rate):
             try:
@@ -328,7 +329,7 @@ class WorldTask:
         self.ports: list = []
 
     # -- building ----------------------------------------------------------------------------
-    def _build(self, clock) -> list:
+    def _build(self, clock, on_pty: bool = False) -> list:
         """The world, its blocks and arms; the bus of each arm, in arm order."""
         from ..sim import SimBus, World
 
@@ -352,18 +353,21 @@ class WorldTask:
         for arm in world.arms:
             if not any(b is arm.bus for b in buses):
                 buses.append(arm.bus)
-                self.watch.wrap(arm.bus)   # after the setup: only what the student sends
+                # after the setup: only what the student sends
+                self.watch.wrap(arm.bus, count=not on_pty)
         return [arm.bus for arm in world.arms]
 
     def start(self) -> list[str]:
         """Build the world and serve each bus on a pty: one device path per arm."""
-        from ..sim import WallClock, serve_pty
+        from ..sim import WallClock
+        from .tasks import serve_counted
 
-        buses = self._build(self.clock if self.clock is not None else WallClock(self.speed))
+        buses = self._build(self.clock if self.clock is not None else WallClock(self.speed),
+                            on_pty=True)
         paths: dict[int, str] = {}
         for bus in buses:
             if id(bus) not in paths:
-                server = serve_pty(bus)
+                server = serve_counted(bus, self.world.clock)
                 self.servers.append(server)
                 paths[id(bus)] = server.path
         return [paths[id(b)] for b in buses]
