@@ -29,7 +29,7 @@ from ..kinematics import fk, pose_from_components, reachable_yaw
 from ..model import RX150, ArmModel
 from ..trajectory import CartesianPathError, TrajectoryError, cartesian_line
 from ..units import seconds_to_profile_ms
-from . import connect, safety
+from . import connect, safety, timing
 from .errors import ArmError, IKFailed, MoveRefused, MoveTimeout
 from .gripper import GUARD_PERIOD_S, Gripper
 from .teach import Teaching
@@ -414,7 +414,7 @@ class Arm(Teaching):
         if limit is None:
             limit = expected + max(TIMEOUT_MARGIN[0], TIMEOUT_MARGIN[1] * expected)
         timer, n = TickTimer(), len(self.joint_ids)
-        manual = math.isinf(self.speed)
+        manual = math.isinf(self.speed) or timing.WAITS_ARE_FREE
         try:
             while True:
                 guard = self.gripper.guarding

@@ -46,11 +46,13 @@ from __future__ import annotations
 import math
 import mmap
 import os
+import select
 import struct
 import threading
 import time
 
-__all__ = ["ClockFile", "SubmissionClock", "SubmissionTime", "install", "SYNC_TIMEOUT_S"]
+__all__ = ["ClockFile", "SubmissionClock", "SubmissionTime", "install", "SYNC_TIMEOUT_S",
+           "READ_WAIT_S"]
 
 # the offset twice (a reader that sees two different copies caught a write half-way), the
 # bytes written by the sandbox, the bytes handled by the grader's simulators, the bytes of
@@ -61,6 +63,9 @@ _U64 = struct.Struct("<Q")
 _F64 = struct.Struct("<d")
 #: the longest a sleep (or the grader) waits for the simulators to handle what was sent, s
 SYNC_TIMEOUT_S = 1.0
+#: the longest a read of a serial port that found nothing waits for a byte before it returns
+#: (the SDK asks again; real time, and the read returns as soon as a byte arrives), s
+READ_WAIT_S = 0.002
 
 
 def _map(path: str, create: bool) -> mmap.mmap:
@@ -234,6 +239,14 @@ def _count_serial_io(clock: SubmissionTime) -> None:
 
     def counted_read(self, size=1):
         data = read(self, size)
+        if not data and size and self.timeout == 0 and not clock.quiet():
+            # the SDK polls for its reply in a busy loop; the reply comes from the grader's
+            # process, which needs the CPU to make it: wait for it (briefly) instead of spinning
+            try:
+                select.select([self.fd], [], [], READ_WAIT_S)
+            except (OSError, ValueError, TypeError):
+                pass
+            data = read(self, size)
         clock.read(len(data))
         return data
 
@@ -272,4 +285,10 @@ def install(path: str, fast: bool = True) -> SubmissionTime:
     for name in real:
         setattr(time, name, shifted(name))
     time.sleep = clock.sleep
+    try:   # polling a move every 10 ms costs round trips, not waiting: poll as on a ManualClock
+        from rx150lab.arm import timing
+
+        timing.WAITS_ARE_FREE = True
+    except ImportError:
+        pass
     return clock
