@@ -19,7 +19,8 @@ import nbformat
 
 ROOT = Path(__file__).resolve().parents[3]
 MASTERS = {"00": "00_setup.ipynb", "01": "01_forward_kinematics.ipynb",
-           "02": "02_inverse_kinematics.ipynb"}
+           "02": "02_inverse_kinematics.ipynb", "03": "03_trajectories.ipynb",
+           "04": "04_pick_and_place.ipynb", "05": "05_two_arms.ipynb"}
 
 # (name, function, wrong source, caught by the public checks too)
 WRONG = {
@@ -315,6 +316,89 @@ def ik_dls(position, q0, damping=0.01, iterations=100):
         q = q + dls_step(q, position, damping)
     return q
 """, False),
+    ],
+
+    "03": [
+        ("cubic_highest_first", "cubic_coefficients", """
+def cubic_coefficients(q0, q1, v0, v1, T):
+    d = q1 - q0
+    return np.array([(-2 * d + (v0 + v1) * T) / T**3, (3 * d - (2 * v0 + v1) * T) / T**2, v0,
+                     q0])
+""", True),
+        ("polyval_order", "evaluate_polynomial", """
+def evaluate_polynomial(coeffs, t):
+    c = np.asarray(coeffs, dtype=float)
+    return np.polyval(c, t), np.polyval(np.polyder(c), t), np.polyval(np.polyder(c, 2), t)
+""", True),
+        ("vander_1d_only", "evaluate_polynomial", """
+def evaluate_polynomial(coeffs, t):
+    c = np.asarray(coeffs, dtype=float)
+    k = np.arange(len(c))
+    V = np.vander(np.asarray(t, dtype=float), len(c), increasing=True)
+    q = V @ c
+    qd = V[:, :-1] @ (k[1:] * c[1:]) if len(c) > 1 else np.zeros(len(V))
+    qdd = V[:, :-2] @ (k[2:] * (k[2:] - 1) * c[2:]) if len(c) > 2 else np.zeros(len(V))
+    return q, qd, qdd
+""", False),
+        ("quintic_c2_is_a0", "quintic_coefficients", """
+def quintic_coefficients(q0, q1, v0, v1, a0, a1, T):
+    A = np.array([[T**3, T**4, T**5], [3 * T**2, 4 * T**3, 5 * T**4],
+                  [6 * T, 12 * T**2, 20 * T**3]])
+    b = np.array([q1 - q0 - v0 * T - a0 * T**2, v1 - v0 - 2 * a0 * T, a1 - 2 * a0])
+    c3, c4, c5 = np.linalg.solve(A, b)
+    return np.array([q0, v0, a0, c3, c4, c5])
+""", True),
+        ("mean_slopes_everywhere", "via_velocities", """
+def via_velocities(waypoints, times):
+    W = np.asarray(waypoints, dtype=float)
+    slopes = np.diff(W, axis=0) / np.diff(np.asarray(times, dtype=float))[:, None]
+    v = np.zeros_like(W)
+    v[1:-1] = (slopes[:-1] + slopes[1:]) / 2
+    return v
+""", True),
+        ("segment_at_global_time", "via_point_trajectory", """
+def via_point_trajectory(waypoints, times, velocities, t):
+    W = np.asarray(waypoints, dtype=float)
+    V = np.asarray(velocities, dtype=float)
+    times = np.asarray(times, dtype=float)
+    t = np.asarray(t, dtype=float)
+    q, qd, qdd = (np.zeros((len(t), W.shape[1])) for _ in range(3))
+    segment = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+    for i in range(len(times) - 1):
+        here = segment == i
+        for j in range(W.shape[1]):
+            c = cubic_coefficients(W[i, j], W[i + 1, j], V[i, j], V[i + 1, j],
+                                   times[i + 1] - times[i])
+            q[here, j], qd[here, j], qdd[here, j] = evaluate_polynomial(c, t[here])
+    return q, qd, qdd
+""", True),
+        ("joint_space_error", "tracking_error", """
+def tracking_error(commanded, measured):
+    return np.linalg.norm(np.asarray(commanded) - np.asarray(measured), axis=1)
+""", True),
+        ("trim_fixed_tol", "trim_recording", """
+def trim_recording(t, q, tol=0.002):
+    t, q = np.asarray(t, dtype=float), np.asarray(q, dtype=float)
+    moved = np.flatnonzero(np.abs(q - q[0]).max(axis=1) > 0.002)
+    if len(moved) == 0:
+        return t[:1] - t[0], q[:1]
+    unsettled = np.flatnonzero(np.abs(q - q[-1]).max(axis=1) > 0.002)
+    i0, i1 = max(moved[0] - 1, 0), min(unsettled[-1] + 1, len(t) - 1)
+    return t[i0:i1 + 1] - t[i0], q[i0:i1 + 1]
+""", False),
+        ("stream_blocking", "stream_samples", """
+def stream_samples(arm, q, rate_hz=50.0):
+    with arm_on(arm) as arm:
+        q = np.asarray(q, dtype=float)
+        arm.set_joint_positions(q[0], moving_time=1.0, accel_time=0.3)
+        measured = [arm.get_joint_positions()]
+        for row in q[1:]:
+            if not arm.set_joint_positions(row, moving_time=2 / rate_hz, accel_time=0.0):
+                break
+            measured.append(arm.get_joint_positions())
+        arm.wait_until_stopped()
+        return np.array(measured)
+""", True),
     ],
 }
 
