@@ -16,7 +16,6 @@ of what they were told, on the grader's simulated arm).
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
