@@ -400,6 +400,81 @@ def stream_samples(arm, q, rate_hz=50.0):
         return np.array(measured)
 """, True),
     ],
+    "04": [
+        ("finger_sin_cos_swapped", "finger_distance", """
+def finger_distance(horn_angle):
+    r, L = RX150.gripper.horn_radius, RX150.gripper.arm_length
+    theta = np.asarray(horn_angle, dtype=float)
+    return r * np.cos(theta) + np.sqrt(L ** 2 - (r * np.sin(theta)) ** 2)
+""", True),
+        ("finger_math_loop", "finger_distance", """
+def finger_distance(horn_angle):
+    r, L = RX150.gripper.horn_radius, RX150.gripper.arm_length
+    one = lambda a: r * math.sin(a) + math.sqrt(L ** 2 - (r * math.cos(a)) ** 2)
+    if np.ndim(horn_angle) == 0:
+        return one(float(horn_angle))
+    return np.array([one(a) for a in horn_angle])
+""", False),
+        ("grasp_no_roll", "grasp_pose", """
+def grasp_pose(block_pose, size):
+    B = np.asarray(block_pose, dtype=float)
+    x, y, z_centre = B[:3, 3]
+    z = max(z_centre, z_centre - size / 2 + FINGER_REACH + TIP_CLEARANCE)
+    return pose_from_components(x, y, z, 0.0, math.pi / 2, math.atan2(y, x))
+""", True),
+        ("grasp_at_centre", "grasp_pose", """
+def grasp_pose(block_pose, size):
+    B = np.asarray(block_pose, dtype=float)
+    x, y, z_centre = B[:3, 3]
+    block_yaw = math.atan2(B[1, 0], B[0, 0])
+    yaw = math.atan2(y, x)
+    return pose_from_components(x, y, z_centre, math.remainder(yaw - block_yaw, math.pi / 2),
+                                math.pi / 2, yaw)
+""", True),
+        ("plan_opens_late", "plan_pick_and_place", """
+def plan_pick_and_place(block_pose, target_xy, size, clearance=0.02):
+    B = np.asarray(block_pose, dtype=float)
+    G = grasp_pose(B, size)
+    up = np.eye(4)
+    up[2, 3] = size + clearance
+    held = G[2, 3] - (B[2, 3] - size / 2)
+    target = np.eye(4)
+    target[:3, 3] = (target_xy[0], target_xy[1], size / 2)
+    P = grasp_pose(target, size)
+    P[2, 3] = held + 0.001
+    return [up @ G, G, "open", "close", up @ G, up @ P, P, "open", up @ P]
+""", True),
+        ("plan_fixed_lift", "plan_pick_and_place", """
+def plan_pick_and_place(block_pose, target_xy, size, clearance=0.02):
+    B = np.asarray(block_pose, dtype=float)
+    G = grasp_pose(B, size)
+    up = np.eye(4)
+    up[2, 3] = 0.06
+    held = G[2, 3] - (B[2, 3] - size / 2)
+    target = np.eye(4)
+    target[:3, 3] = (target_xy[0], target_xy[1], size / 2)
+    P = grasp_pose(target, size)
+    P[2, 3] = held + 0.001
+    return ["open", up @ G, G, "close", up @ G, up @ P, P, "open", up @ P]
+""", True),
+        ("pick_unchecked_reach", "pick_and_place", """
+def pick_and_place(arm, block_position, target_xy, block_size, block_yaw=0.0):
+    with connected(arm) as arm:
+        p = np.asarray(block_position, dtype=float)
+        c, s = math.cos(block_yaw), math.sin(block_yaw)
+        B = np.eye(4)
+        B[:2, :2] = [[c, -s], [s, c]]
+        B[:3, 3] = (p[0], p[1], p[2] if len(p) == 3 else block_size / 2)
+        for step in plan_pick_and_place(B, target_xy, block_size):
+            if isinstance(step, str) and step == "open":
+                arm.gripper.release()
+            elif isinstance(step, str):
+                arm.gripper.grasp()
+            elif not arm.set_ee_pose_matrix(step)[1]:
+                return False
+        return True
+""", True),
+    ],
 }
 
 
