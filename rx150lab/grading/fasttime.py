@@ -52,7 +52,7 @@ import threading
 import time
 
 __all__ = ["ClockFile", "SubmissionClock", "SubmissionTime", "install", "SYNC_TIMEOUT_S",
-           "READ_WAIT_S"]
+           "READ_WAIT_S", "MAX_STEP_S"]
 
 # the offset twice (a reader that sees two different copies caught a write half-way), the
 # bytes written by the sandbox, the bytes handled by the grader's simulators, the bytes of
@@ -63,6 +63,9 @@ _U64 = struct.Struct("<Q")
 _F64 = struct.Struct("<d")
 #: the longest a sleep (or the grader) waits for the simulators to handle what was sent, s
 SYNC_TIMEOUT_S = 1.0
+#: the most real time (s) a world on the submission's time moves on between two readings (its
+#: packets), however long the machine kept the submission or the grader waiting
+MAX_STEP_S = 0.05
 #: the longest a read of a serial port that found nothing waits for a byte before it returns
 #: (the SDK asks again; real time, and the read returns as soon as a byte arrives), s
 READ_WAIT_S = 0.002
@@ -90,8 +93,10 @@ def _read_offset(view: mmap.mmap, floor: float) -> float:
 class ClockFile:
     """The grader's end of a submission's time: creates the shared file and reads it."""
 
-    def __init__(self, path: str):
+    def __init__(self, path: str, max_step_s: float | None = None):
         self.path = path
+        #: the most real time (s) that moves a world on between two of its readings (None: all)
+        self.max_step_s = max_step_s
         self._map = _map(path, create=True)
         self._lock = threading.Lock()
         self._offset = 0.0
@@ -135,16 +140,33 @@ class ClockFile:
 class SubmissionClock:
     """``now()`` = the real monotonic clock + the submission's offset; never goes back.
     ``processed(n, replied)`` is for the simulators that run on it (the task worlds' pty
-    servers call it, ``rx150lab.grading.tasks``)."""
+    servers call it, ``rx150lab.grading.tasks``).
+
+    With ``source.max_step_s`` set (the grader sets it when the submission runs on its own
+    time), the real clock moves the world at most that far between two readings: a machine
+    too loaded to schedule the submission, or the grader, for a while must not let a simulated
+    hand run ahead of a follower that was never given the chance to follow (the notebook's own
+    world, on a ManualClock, does not move at all then). The submission's sleeps always count
+    in full."""
 
     def __init__(self, source: ClockFile):
         self._source = source
         self._last = -math.inf
+        self._real: float | None = None
+        self._offset = 0.0
+        self._lock = threading.Lock()
 
     def now(self) -> float:
-        t = time.monotonic() + self._source.offset()
-        self._last = max(self._last, t)
-        return self._last
+        with self._lock:
+            real, offset = time.monotonic(), self._source.offset()
+            cap = self._source.max_step_s
+            if self._real is None or cap is None:
+                t = real + offset
+            else:
+                t = self._last + min(real - self._real, cap) + (offset - self._offset)
+            self._real, self._offset = real, offset
+            self._last = max(self._last, t)
+            return self._last
 
     def processed(self, n: int, replied: int = 0) -> None:
         self._source.processed(n, replied)

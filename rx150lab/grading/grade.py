@@ -23,7 +23,7 @@ from pathlib import Path
 
 from ..check import CheckResult, to_plain
 from ..check.core import describe_call, failure, verdict
-from .fasttime import ClockFile
+from .fasttime import MAX_STEP_S, ClockFile
 from .notebook import NotebookInvalid, code_cells, demo_cells
 from .runner import ForkServer, Sandbox, SandboxUnavailable, recv_until
 from .suite import Suite
@@ -292,7 +292,8 @@ def grade_submission(path: str | Path, name: str, suite: Suite, limits: Limits,
         uid, gid = _sandbox_ids(limits.sandbox_user)
         # the submission's time (fasttime): its sleeps take no time unless the suite needs
         # real time or a world cannot follow the submission's clock
-        clock_file = ClockFile(os.path.join(scratch, CLOCK_FILE))
+        clock_file = ClockFile(os.path.join(scratch, CLOCK_FILE),
+                               None if suite.real_time else MAX_STEP_S)
         synced = True   # every world counts the bytes it handles on the submission's clock
         for check in suite.checks:
             if isinstance(check, TaskCheck):
@@ -300,6 +301,8 @@ def grade_submission(path: str | Path, name: str, suite: Suite, limits: Limits,
                 worlds[check.name] = (world, world.start())
                 synced = synced and on_clock
         fast = synced and not suite.real_time
+        if not fast:
+            clock_file.max_step_s = None   # the worlds then run on the real clock, as the code
         devices = [d for _, paths in worlds.values() for d in paths]
         if uid is not None:
             for p in [scratch, os.path.join(scratch, path.name), clock_file.path, *devices]:

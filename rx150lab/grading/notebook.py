@@ -88,19 +88,93 @@ def _parsed(source: str) -> ast.Module | None:
 
 
 _DEFINES = (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef, ast.Lambda)
+_SCOPES = (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)
+
+
+def _own_names(body: list[ast.AST]) -> tuple[set[str], set[str]]:
+    """The names a function body assigns (its locals, nested definitions included) and those
+    it declares global or nonlocal, without looking into nested functions' bodies."""
+    stored, declared = set(), set()
+    todo = list(body)
+    while todo:
+        node = todo.pop()
+        if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+            stored.add(node.id)
+        elif isinstance(node, (ast.Global, ast.Nonlocal)):
+            declared |= set(node.names)
+        elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            stored.add(node.name)
+            todo += [*node.decorator_list, *getattr(node, "bases", [])]
+            continue
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            stored |= {(a.asname or a.name).split(".")[0] for a in node.names}
+        if not isinstance(node, ast.Lambda):
+            todo += list(ast.iter_child_nodes(node))
+    return stored, declared
+
+
+def _reads(tree: ast.AST) -> set[str]:
+    """The names a cell reads from the notebook's namespace: at its top level, and inside its
+    functions unless they are the function's own (parameters and the names it assigns), a
+    loop's or a comprehension's variables in its own body excepted."""
+    found: set[str] = set()
+
+    def visit(node, local: frozenset) -> None:
+        if isinstance(node, _SCOPES):
+            a = node.args
+            for outer in [*a.defaults, *(d for d in a.kw_defaults if d is not None),
+                          *getattr(node, "decorator_list", [])]:
+                visit(outer, local)    # evaluated where the function is defined
+            params = {x.arg for x in [*a.posonlyargs, *a.args, *a.kwonlyargs]}
+            params |= {x.arg for x in (a.vararg, a.kwarg) if x is not None}
+            body = node.body if isinstance(node.body, list) else [node.body]
+            stored, declared = _own_names(body)
+            inner = local | ((params | stored) - declared)
+            for b in body:
+                visit(b, inner)
+            return
+        if isinstance(node, (ast.For, ast.AsyncFor)):
+            visit(node.iter, local)   # the loop variables are the loop's own in its body
+            inner = local | _names(node.target, ast.Store)
+            for b in [node.target, *node.body, *node.orelse]:
+                visit(b, inner)
+            return
+        if isinstance(node, (ast.ListComp, ast.SetComp, ast.GeneratorExp, ast.DictComp)):
+            inner = local
+            for g in node.generators:
+                visit(g.iter, inner)
+                inner = inner | _names(g.target, ast.Store)
+                for cond in g.ifs:
+                    visit(cond, inner)
+            for part in ([node.key, node.value] if isinstance(node, ast.DictComp)
+                         else [node.elt]):
+                visit(part, inner)
+            return
+        if isinstance(node, ast.Name):
+            if isinstance(node.ctx, (ast.Load, ast.Del)) and node.id not in local:
+                found.add(node.id)
+            return
+        for child in ast.iter_child_nodes(node):
+            visit(child, local)
+
+    visit(tree, frozenset())
+    return found
 
 
 def demo_cells(cells: list[str], patterns: tuple[str, ...] | list[str]) -> set[int]:
     """The code cells (0-based) the grader may leave out: those matching one of ``patterns``
     (regular expressions, a suite's ``DEMO_CELLS``: an expensive plot or derivation) that
-    define no function, class or lambda and assign no name that a cell not left out reads.
-    A student's exercise is never among them, wherever they typed it.
+    define no function, class or lambda and assign no name that a cell not left out reads (at
+    its top level, or in a function that does not assign that name itself). A student's
+    exercise is never among them, wherever they typed it.
 
     >>> demo_cells(["import sympy", "T = slow()\\nshow(T)", "def f():\\n    return 1"],
     ...            [r"slow\\("])
     {1}
     >>> demo_cells(["T = slow()", "def f():\\n    return T"], [r"slow\\("])   # f needs T
     set()
+    >>> demo_cells(["T = slow()", "def f(T):\\n    return T"], [r"slow\\("])  # f's own T
+    {0}
     """
     if not patterns:
         return set()
@@ -111,7 +185,7 @@ def demo_cells(cells: list[str], patterns: tuple[str, ...] | list[str]) -> set[i
     left_out = {i for i, c in enumerate(cells) if any(p.search(c) for p in compiled)
                 and not any(isinstance(n, _DEFINES) for n in ast.walk(trees[i]))}
     stores = {i: _names(trees[i], ast.Store) for i in left_out}
-    loads = [_names(t, ast.Load) | _names(t, ast.Del) for t in trees]
+    loads = [_reads(t) for t in trees]
     changed = True
     while changed:
         changed = False

@@ -475,6 +475,47 @@ def pick_and_place(arm, block_position, target_xy, block_size, block_yaw=0.0):
         return True
 """, True),
     ],
+    "05": [
+        ("reid_one_pass", "re_id", """
+def re_id(bus, new_ids):
+    with connected_bus(bus) as bus:
+        for name in RX150.all_servo_names:
+            bus.set_id(RX150.servo_ids[name], new_ids[name])
+        return {name: new_ids[name] for name in RX150.all_servo_names}
+""", True),
+        ("reid_gripper_first", "re_id", """
+def re_id(bus, new_ids):
+    with connected_bus(bus) as bus:
+        for name in reversed(RX150.all_servo_names):
+            bus.set_id(RX150.servo_ids[name], new_ids[name])
+        return {name: new_ids[name] for name in RX150.all_servo_names}
+""", False),
+        ("step_unclipped_leader", "follow_step", """
+def follow_step(goal, leader_q, moving_time):
+    goal = np.asarray(goal, dtype=float)
+    reach = 0.9 * RX150.velocity_limits * moving_time
+    return goal + np.clip(np.asarray(leader_q, dtype=float) - goal, -reach, reach)
+""", True),
+        ("frame_forward", "to_base_frame", """
+def to_base_frame(base_pose, p_world):
+    T = np.asarray(base_pose, dtype=float)
+    return T[:3, :3] @ np.asarray(p_world, dtype=float) + T[:3, 3]
+""", True),
+        ("mirror_blocking", "mirror", """
+def mirror(leader, follower, duration, rate_hz=100.0):
+    with connected_pair(leader, follower) as (leader, follower):
+        leader.torque_off()
+        clock = TickTimer()
+        n, t = 0, 0.0
+        while t < duration:
+            t = clock.feed(leader.bus.read(leader.ids["waist"], "realtime_tick", si=True))
+            q = leader.get_joint_positions()
+            here = follower.get_joint_positions()
+            follower.set_joint_positions(follow_step(here, q, 0.5), moving_time=0.5)
+            n += 1
+        return {"rate_hz": n / max(t, 1e-9), "latency_s": 0.001}
+""", True),
+    ],
 }
 
 
