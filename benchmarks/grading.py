@@ -10,12 +10,15 @@ cells and the hidden checks as a hidden test cell; nbgrader grades one notebook 
 Each measurement runs ``--runs`` times (default 3) and the median is reported, with the load
 average of the shared machine around each run.
 
-The kernel-based alternatives take minutes per class (lab 00 waits for its simulated arm in
-real time), so by default they execute the first ``--baseline-n`` (20) submissions of the
-class and their class-of-N time is extrapolated from that (said so in the table).
+The kernel-based alternatives take minutes per class (lab 04 runs five pick-and-place tasks
+per notebook), so by default they execute the first ``--baseline-n`` (20) submissions of the
+class and their class-of-N time is extrapolated from that (said so in the table). Lab 04's
+suite has task checks (pick and place on a simulated world the grader owns, driven by the
+student's code over the servo bus); nbgrader runs the same checks in the student's kernel.
 
-    python benchmarks/grading.py                # labs 01 and 00; docs/benchmarks-grading.md
+    python benchmarks/grading.py                # labs 01 and 04; docs/benchmarks-grading.md
     python benchmarks/grading.py --quick        # lab 01, 10 submissions, one run, prints only
+    python benchmarks/grading.py --labs 01 04 --runs 3 1 --baseline-n 10   # runs per lab
     python benchmarks/grading.py --labs 02 --baseline-n 100 --runs 3
 """
 
@@ -312,9 +315,11 @@ def bench_lab(lab: str, n: int, runs: int, jobs: int, baseline_n: int, tmp: Path
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--labs", nargs="+", default=["01", "00"])
+    ap.add_argument("--labs", nargs="+", default=["01", "04"])
     ap.add_argument("-n", type=int, default=100, help="submissions per class (default 100)")
-    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--runs", type=int, nargs="+", default=[3],
+                    help="runs per lab (one number for every lab, or one per lab); the median "
+                         "is reported")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--baseline-n", type=int, default=20,
                     help="how many of the class nbclient and nbgrader execute (default 20)")
@@ -323,18 +328,22 @@ def main(argv=None) -> int:
                                                          "prints only")
     args = ap.parse_args(argv)
     if args.quick:
-        args.labs, args.n, args.runs, args.baseline_n = ["01"], 10, 1, 10
+        args.labs, args.n, args.runs, args.baseline_n = ["01"], 10, [1], 10
+    if len(args.runs) not in (1, len(args.labs)):
+        ap.error("--runs takes one number, or one per lab")
+    runs = dict(zip(args.labs, args.runs * len(args.labs) if len(args.runs) == 1
+                    else args.runs))
     with_nbgrader = not args.no_nbgrader and nbgrader_available()
     with ForkServer() as server:   # the fork server's start-up, measured alone
         startup = server.startup_s
     sections = []
     with tempfile.TemporaryDirectory(prefix="rx150lab-bench-") as tmp:
         for lab in args.labs:
-            sections += bench_lab(lab, args.n, args.runs, args.jobs,
+            sections += bench_lab(lab, args.n, runs[lab], args.jobs,
                                   min(args.baseline_n, args.n), Path(tmp), with_nbgrader,
                                   demo_compare=lab == "01") + [""]
-    cmd = "python benchmarks/grading.py" + ("" if argv is None or not argv else
-                                            " " + " ".join(argv))
+    given = sys.argv[1:] if argv is None else list(argv)
+    cmd = "python benchmarks/grading.py" + ("" if not given else " " + " ".join(given))
     text = "\n".join([
         "## Grading a class", "",
         f"`{cmd}` — {_report.machine()}, {os.cpu_count()} cores shared with other "

@@ -14,6 +14,7 @@ from __future__ import annotations
 import ast
 import csv
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -58,31 +59,52 @@ def _wrong_then_right(lab: str, name: str):
     return nb
 
 
-@pytest.fixture(scope="module")
+def _grade_lab(lab: str, root: Path) -> tuple[dict, dict]:
+    """Lab ``lab``'s master, unfilled lab, wrong answers and wrong-then-right answers, graded
+    with ``rx150lab grade`` (its command line: the instructor's path)."""
+    subs = root / f"lab{lab}"
+    shutil.rmtree(subs, ignore_errors=True)
+    subs.mkdir()
+    shutil.copy(ROOT / "solutions" / variants.MASTERS[lab], subs / "master.ipynb")
+    shutil.copy(ROOT / "labs" / variants.MASTERS[lab], subs / "unfilled.ipynb")
+    variants.write(lab, subs)
+    for name, *_ in variants.WRONG[lab][:2]:
+        nbformat.write(_wrong_then_right(lab, name), subs / f"fixed_{name}.ipynb")
+    proc = subprocess.run(
+        [sys.executable, "-m", "rx150lab.grading", "--lab", lab, "--out",
+         str(root / f"out{lab}"), str(subs), "--jobs", "2", "--quiet"],
+        capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    with open(root / f"out{lab}" / "grades.csv", newline="") as f:
+        rows = {r["submission"]: r for r in csv.DictReader(f)}
+    tests = {name: json.loads((root / f"out{lab}" / name / "results.json").read_text())
+             ["tests"] for name in rows}
+    return rows, tests
+
+
+@pytest.fixture(scope="session")
 def graded(tmp_path_factory):
-    """Every lab's master, unfilled lab, wrong answers and wrong-then-right answers, graded
-    with ``rx150lab grade`` (its command line: the instructor's path), lab by lab."""
-    root = tmp_path_factory.mktemp("suites")
-    out = {}
-    for lab in LABS:
-        subs = root / f"lab{lab}"
-        subs.mkdir()
-        shutil.copy(ROOT / "solutions" / variants.MASTERS[lab], subs / "master.ipynb")
-        shutil.copy(ROOT / "labs" / variants.MASTERS[lab], subs / "unfilled.ipynb")
-        variants.write(lab, subs)
-        for name, *_ in variants.WRONG[lab][:2]:
-            nbformat.write(_wrong_then_right(lab, name), subs / f"fixed_{name}.ipynb")
-        proc = subprocess.run(
-            [sys.executable, "-m", "rx150lab.grading", "--lab", lab, "--out",
-             str(root / f"out{lab}"), str(subs), "--jobs", "2", "--quiet"],
-            capture_output=True, text=True, timeout=900)
-        assert proc.returncode == 0, proc.stderr[-3000:]
-        with open(root / f"out{lab}" / "grades.csv", newline="") as f:
-            rows = {r["submission"]: r for r in csv.DictReader(f)}
-        tests = {name: json.loads((root / f"out{lab}" / name / "results.json").read_text())
-                 ["tests"] for name in rows}
-        out[lab] = (rows, tests)
-    return out
+    """``graded[lab]`` -> (gradebook rows, results.json tests by submission), each lab graded
+    once per run: under pytest-xdist the workers share one folder and a lock per lab, so the
+    one that gets there first grades it and the others read what it wrote."""
+    import fcntl
+
+    base = tmp_path_factory.getbasetemp()
+    shared = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "grading-suites"
+    shared.mkdir(exist_ok=True)
+
+    class Labs(dict):
+        def __missing__(self, lab):
+            done = shared / f"lab{lab}.json"
+            with open(shared / f"lab{lab}.lock", "w") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)
+                if not done.exists():
+                    rows, tests = _grade_lab(lab, shared)
+                    done.write_text(json.dumps([rows, tests]))
+            self[lab] = tuple(json.loads(done.read_text()))
+            return self[lab]
+
+    return Labs()
 
 
 pytestmark = [pytest.mark.slow, linux]

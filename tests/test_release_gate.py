@@ -7,9 +7,10 @@ import shutil
 import sys
 from pathlib import Path
 
+import nbformat
 import pytest
 
-from rx150lab.grading import release
+from rx150lab.grading import load_suite, release
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "grading"
@@ -74,5 +75,29 @@ def test_a_lab_without_checks_or_a_missing_checks_folder_is_refused(course, caps
 @pytest.mark.slow
 def test_the_course_masters_earn_full_marks_in_the_grader(capsys):
     masters = release.masters(ROOT / "solutions")
+    # every lab of the course is behind the gate, each with hidden checks of its own
+    assert [p.name[:2] for p in masters] == ["00", "01", "02", "03", "04", "05"]
+    for p in masters:
+        suite = load_suite(p.name[:2], ROOT / "grading")
+        assert suite.source and any(c.visibility != "visible" for c in suite.checks), p.name
     assert release.grade_masters(masters, ROOT / "grading") == []
-    assert capsys.readouterr().out.count("full marks in the grader") == len(masters)
+    out = capsys.readouterr().out
+    assert out.count("full marks in the grader") == len(masters), out
+
+
+@pytest.mark.slow
+def test_a_course_master_that_fails_a_hidden_check_of_lab_04_is_not_released(tmp_path, capsys):
+    # lab 04's master with a finger_distance that only takes numbers and 1-D arrays: every
+    # public check passes, a hidden one does not, and the gate stops the release
+    sys.path.insert(0, str(DATA))
+    import variants
+
+    sol, labs = tmp_path / "solutions", tmp_path / "labs"
+    sol.mkdir()
+    nbformat.write(variants.variant("04", "finger_math_loop"), sol / variants.MASTERS["04"])
+    assert release.main(["--solutions", str(sol), "--labs", str(labs), "--checks",
+                         str(ROOT / "grading")]) == 1
+    err = capsys.readouterr().err
+    assert f"{variants.MASTERS['04']}: 28/29 in the grader" in err, err
+    assert "✗ finger_distance of a seeded random (2, 3) array of horn angles [hidden]" in err
+    assert "Nothing was written" in err and not labs.exists()

@@ -155,18 +155,34 @@ class SubmissionClock:
         self._real: float | None = None
         self._offset = 0.0
         self._lock = threading.Lock()
+        self._held = 0
+
+    def hold(self) -> None:
+        """Stop the clock until ``release()`` (calls nest): a request is answered, and logged,
+        at one instant, as a servo samples its registers for a reply."""
+        with self._lock:
+            if not self._held:
+                self._tick()
+            self._held += 1
+
+    def release(self) -> None:
+        with self._lock:
+            self._held = max(0, self._held - 1)
 
     def now(self) -> float:
         with self._lock:
-            real, offset = time.monotonic(), self._source.offset()
-            cap = self._source.max_step_s
-            if self._real is None or cap is None:
-                t = real + offset
-            else:
-                t = self._last + min(real - self._real, cap) + (offset - self._offset)
-            self._real, self._offset = real, offset
-            self._last = max(self._last, t)
-            return self._last
+            return self._last if self._held else self._tick()
+
+    def _tick(self) -> float:
+        real, offset = time.monotonic(), self._source.offset()
+        cap = self._source.max_step_s
+        if self._real is None or cap is None:
+            t = real + offset
+        else:
+            t = self._last + min(real - self._real, cap) + (offset - self._offset)
+        self._real, self._offset = real, offset
+        self._last = max(self._last, t)
+        return self._last
 
     def processed(self, n: int, replied: int = 0) -> None:
         self._source.processed(n, replied)

@@ -164,14 +164,21 @@ def serve_counted(bus, clock=None):
         class CountedPty(PtyServer):
             def _relay(self, data: bytes) -> None:
                 out = self.bytes_out
+                if self.hold is not None:
+                    self.hold()
                 try:
                     super()._relay(data)
                 finally:
+                    if self.hold is not None:
+                        self.release()
                     self.handled(len(data), self.bytes_out - out)
 
         _COUNTED_PTY = CountedPty
     server = _COUNTED_PTY.__new__(_COUNTED_PTY)
-    server.handled = handled      # before the relay thread starts
+    # before the relay thread starts: a clock that can stand still does while a request is
+    # answered (what a check logs after the reply is what the reply said)
+    server.handled = handled
+    server.hold, server.release = getattr(clock, "hold", None), getattr(clock, "release", None)
     server.__init__(bus)
     return server
 

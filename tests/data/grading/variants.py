@@ -457,6 +457,11 @@ def plan_pick_and_place(block_pose, target_xy, size, clearance=0.02):
     P[2, 3] = held + 0.001
     return ["open", up @ G, G, "close", up @ G, up @ P, P, "open", up @ P]
 """, True),
+        ("pick_claims_done", "pick_and_place", """
+def pick_and_place(arm, block_position, target_xy, block_size, block_yaw=0.0):
+    print("picked and placed")
+    return True
+""", True),
         ("pick_unchecked_reach", "pick_and_place", """
 def pick_and_place(arm, block_position, target_xy, block_size, block_yaw=0.0):
     with connected(arm) as arm:
@@ -482,6 +487,10 @@ def re_id(bus, new_ids):
         for name in RX150.all_servo_names:
             bus.set_id(RX150.servo_ids[name], new_ids[name])
         return {name: new_ids[name] for name in RX150.all_servo_names}
+""", True),
+        ("reid_claims_only", "re_id", """
+def re_id(bus, new_ids):
+    return dict(new_ids)
 """, True),
         ("reid_gripper_first", "re_id", """
 def re_id(bus, new_ids):
