@@ -244,9 +244,76 @@ def test_a_world_logs_what_was_sent_and_not_what_it_set_up():
     (["g = lambda: slow(1)"], set()),
     (["T = slow(1)", "%%bash\necho"], {0}),                               # magics are fine
     (["T = slow(1)", "def f(:"], set()),                                 # cannot tell: run all
+    (["T = slow(1)", "def f(T):\n    return T"], {0}),                     # f's own T
+    (["T = slow(1)", "def f(q):\n    T = q\n    return T"], {0}),          # assigned in f
+    (["T = slow(1)", "def f(q):\n    global T\n    T = q\n    return T"], set()),
+    (["k = slow(1)", "for k in range(3):\n    print(k)"], {0}),            # the loop's own k
+    (["k = slow(1)", "print([k for k in range(3)], k)"], set()),         # k read after
+    (["k = slow(1)", "def f(q, d=k):\n    return q"], set()),             # a default is read
 ])
 def test_demo_cells_are_left_out_only_when_nothing_needs_them(cells, left_out):
     assert demo_cells(cells, [r"slow\("]) == left_out
+
+
+@pytest.mark.parametrize("lab, words", [
+    ("04", ("sample_gripper(arm, 1.5)", "done = pick_and_place(arm, arm.world", "show = Arm(")),
+    ("05", ('rx150lab_cli(["set-id"', "stats = follower.follow(", "if runs:")),
+])
+def test_the_demonstrations_of_labs_04_and_05_are_left_out_but_no_exercise(lab, words):
+    from rx150lab.grading import load_suite
+    from rx150lab.grading.notebook import code_cells
+
+    root = Path(__file__).resolve().parents[1]
+    suite = load_suite(lab, root / "grading")
+    name = {"04": "04_pick_and_place.ipynb", "05": "05_two_arms.ipynb"}[lab]
+    for folder in ("solutions", "labs"):
+        cells = code_cells((root / folder / name).read_bytes())
+        left_out = demo_cells(cells, suite.demo_cells)
+        assert sorted(w for w in words if any(w in cells[i] for i in left_out)) == sorted(words)
+        assert all("def " not in cells[i] for i in left_out)
+
+
+def test_a_world_on_the_submissions_time_moves_with_its_sleeps_not_with_a_stalled_machine(
+        tmp_path, monkeypatch):
+    import rx150lab.grading.fasttime as fasttime
+
+    real = [100.0]
+    monkeypatch.setattr(fasttime.time, "monotonic", lambda: real[0])
+    grader = ClockFile(str(tmp_path / "clock"), max_step_s=0.05)
+    sandbox = SubmissionTime(str(tmp_path / "clock"))
+    clock = grader.clock()
+    t0 = clock.now()
+    real[0] += 0.01                 # the code computes for 10 ms: the world follows
+    assert clock.now() - t0 == pytest.approx(0.01)
+    real[0] += 3.0                  # the machine stalls for 3 s: 50 ms of it count
+    assert clock.now() - t0 == pytest.approx(0.06)
+    sandbox.sleep(2.0)              # a sleep counts in full
+    assert clock.now() - t0 == pytest.approx(2.06)
+    clock.hold()                    # a request is answered at one instant
+    real[0] += 0.02
+    assert clock.now() - t0 == pytest.approx(2.06)
+    clock.release()
+    assert clock.now() - t0 == pytest.approx(2.08)
+    real_time = ClockFile(str(tmp_path / "real"))   # a REAL_TIME suite: every second counts
+    clock = real_time.clock()
+    t0 = clock.now()
+    real[0] += 3.0
+    assert clock.now() - t0 == pytest.approx(3.0)
+
+
+def test_a_bus_is_quiet_once_every_byte_is_handled_and_every_reply_read(tmp_path):
+    grader = ClockFile(str(tmp_path / "clock"))
+    sandbox = SubmissionTime(str(tmp_path / "clock"))
+    assert sandbox.quiet()
+    sandbox.wrote(10)               # a ping went out
+    assert not sandbox.quiet()
+    grader.processed(10, 14)        # handled, and its 14-byte reply written back
+    assert not sandbox.quiet()
+    sandbox.read(14)                # and read
+    assert sandbox.quiet()
+    sandbox.wrote(10)               # a ping of an ID nobody has: handled, nothing answered
+    grader.processed(10, 0)
+    assert sandbox.quiet()
 
 
 def test_lab01s_symbolic_cells_are_the_only_ones_left_out():
