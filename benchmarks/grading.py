@@ -336,25 +336,32 @@ def main(argv=None) -> int:
     with_nbgrader = not args.no_nbgrader and nbgrader_available()
     with ForkServer() as server:   # the fork server's start-up, measured alone
         startup = server.startup_s
+    given = sys.argv[1:] if argv is None else list(argv)
+    cmd = "python benchmarks/grading.py" + ("" if not given else " " + " ".join(given))
+
+    def report(sections, pending):
+        return "\n".join([
+            "## Grading a class", "",
+            f"`{cmd}` — {_report.machine()}, {os.cpu_count()} cores shared with other "
+            f"engineers' work (load averages below).", "",
+            f"The fork server (the course's libraries imported once per run) starts in "
+            f"{startup:.2f} s; it is inside the rx150lab times below. Targets: a class of 100 "
+            f"of lab 01 in under 60 s on 2 cores; every lab's class of 100 in under 5 minutes.",
+            "", *sections,
+            *([f"(still running: lab {', '.join(pending)})", ""] if pending else []),
+            "" if with_nbgrader else "nbgrader's `autograde` is not in this run (install the "
+                                     "`bench` extra).",
+        ])
+
     sections = []
     with tempfile.TemporaryDirectory(prefix="rx150lab-bench-") as tmp:
-        for lab in args.labs:
+        for k, lab in enumerate(args.labs):
             sections += bench_lab(lab, args.n, runs[lab], args.jobs,
                                   min(args.baseline_n, args.n), Path(tmp), with_nbgrader,
                                   demo_compare=lab == "01") + [""]
-    given = sys.argv[1:] if argv is None else list(argv)
-    cmd = "python benchmarks/grading.py" + ("" if not given else " " + " ".join(given))
-    text = "\n".join([
-        "## Grading a class", "",
-        f"`{cmd}` — {_report.machine()}, {os.cpu_count()} cores shared with other "
-        f"engineers' work (load averages below).", "",
-        f"The fork server (the course's libraries imported once per run) starts in "
-        f"{startup:.2f} s; it is inside the rx150lab times below. Targets: a class of 100 of "
-        f"lab 01 in under 60 s on 2 cores; every lab's class of 100 in under 5 minutes.", "",
-        *sections,
-        "" if with_nbgrader else "nbgrader's `autograde` is not in this run (install the "
-                                 "`bench` extra).",
-    ])
+            if not args.quick:   # each lab as it is done: a long run loses nothing
+                _report.write_section("grading", report(sections, args.labs[k + 1:]), doc=DOC)
+    text = report(sections, [])
     print(text)
     if not args.quick:
         _report.write_section("grading", text, doc=DOC)

@@ -289,9 +289,10 @@ def test_a_world_on_the_submissions_time_moves_with_its_sleeps_not_with_a_stalle
     assert clock.now() - t0 == pytest.approx(0.06)
     sandbox.sleep(2.0)              # a sleep counts in full
     assert clock.now() - t0 == pytest.approx(2.06)
-    clock.hold()                    # a request is answered at one instant
+    clock.hold()                    # a request is answered at one instant (in order)
     real[0] += 0.02
-    assert clock.now() - t0 == pytest.approx(2.06)
+    first, second = clock.now(), clock.now()
+    assert first - t0 == pytest.approx(2.06) and second > first
     clock.release()
     assert clock.now() - t0 == pytest.approx(2.08)
     real_time = ClockFile(str(tmp_path / "real"))   # a REAL_TIME suite: every second counts

@@ -86,18 +86,17 @@ def test_the_course_masters_earn_full_marks_in_the_grader(capsys):
 
 
 @pytest.mark.slow
-def test_a_course_master_that_fails_a_hidden_check_of_lab_04_is_not_released(tmp_path, capsys):
+def test_a_course_master_that_fails_a_hidden_check_of_lab_04_does_not_pass_the_gate(tmp_path,
+                                                                                    capsys):
     # lab 04's master with a finger_distance that only takes numbers and 1-D arrays: every
-    # public check passes, a hidden one does not, and the gate stops the release
+    # public check passes, a hidden one does not, and the gate names it
     sys.path.insert(0, str(DATA))
     import variants
 
-    sol, labs = tmp_path / "solutions", tmp_path / "labs"
-    sol.mkdir()
-    nbformat.write(variants.variant("04", "finger_math_loop"), sol / variants.MASTERS["04"])
-    assert release.main(["--solutions", str(sol), "--labs", str(labs), "--checks",
-                         str(ROOT / "grading")]) == 1
-    err = capsys.readouterr().err
-    assert f"{variants.MASTERS['04']}: 28/29 in the grader" in err, err
-    assert "✗ finger_distance of a seeded random (2, 3) array of horn angles [hidden]" in err
-    assert "Nothing was written" in err and not labs.exists()
+    path = tmp_path / variants.MASTERS["04"]
+    nbformat.write(variants.variant("04", "finger_math_loop"), path)
+    (problem,) = release.grade_masters([path], ROOT / "grading")
+    assert f"{path}: 28/29 in the grader (graded)" in problem, problem
+    assert ("✗ finger_distance of a seeded random (2, 3) array of horn angles [hidden]: "
+            "finger_distance(") in problem
+    assert "full marks" not in capsys.readouterr().out

@@ -171,7 +171,12 @@ class SubmissionClock:
 
     def now(self) -> float:
         with self._lock:
-            return self._last if self._held else self._tick()
+            if not self._held:
+                return self._tick()
+            # held: the same instant, a nanosecond on per reading, so that packets decoded from
+            # one chunk keep their order in time
+            self._last += 1e-9
+            return self._last
 
     def _tick(self) -> float:
         real, offset = time.monotonic(), self._source.offset()
