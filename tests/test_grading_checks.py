@@ -420,7 +420,7 @@ def test_broken_suite_options_say_what_is_wrong(tmp_path, body, words):
 def test_replies_on_the_graders_buses_may_be_late_but_a_quiet_bus_times_out_at_once(tmp_path):
     # the grader's simulated bus answers from another process: on a loaded machine a reply may
     # come after the SDK's 34 ms, so while one may still come (here: unread) its ports in the
-    # sandbox wait at least 250 ms; once every byte sent was handled and every byte answered
+    # sandbox wait at least 1 s; once every byte sent was handled and every byte answered
     # read or flushed, nothing can come, and a ping of an absent ID times out at once, the
     # submission's clock moving on by the SDK's timeout (as a real bus takes)
     (tmp_path / "checks" / "lab90").mkdir(parents=True)
@@ -428,7 +428,7 @@ def test_replies_on_the_graders_buses_may_be_late_but_a_quiet_bus_times_out_at_o
         "from rx150lab.grading import SimBusWorld, TaskCheck\n"
         "def verify(o):\n"
         "    late, result, other, waited = o['returned']\n"
-        "    ok = late == 250.0 and result == -3001 and other == 34.0 and 0.03 < waited < 5\n"
+        "    ok = late == 1000.0 and result == -3001 and other == 34.0 and 0.03 < waited < 5\n"
         "    return None if ok else str(o['returned'])\n"
         "CHECKS = [TaskCheck('t', 'timeouts', world=SimBusWorld, timeout_s=20, verify=verify)]\n")
     body = '''import time

@@ -289,8 +289,8 @@ def _refuse_real_ports(allowed: set[str]) -> None:
 
 #: the least time a reply from one of the grader's simulated buses may take (ms) while the bus
 #: is not quiet: they answer from the grader's process, which a loaded machine may not schedule
-#: within the SDK's 34 ms
-REPLY_TIMEOUT_FLOOR_MS = 250.0
+#: within the SDK's 34 ms (a reply that cannot come no longer waits for it: generous is free)
+REPLY_TIMEOUT_FLOOR_MS = 1000.0
 
 
 def _patient_ports(devices: set[str], clock=None) -> None:
