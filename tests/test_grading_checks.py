@@ -244,9 +244,77 @@ def test_a_world_logs_what_was_sent_and_not_what_it_set_up():
     (["g = lambda: slow(1)"], set()),
     (["T = slow(1)", "%%bash\necho"], {0}),                               # magics are fine
     (["T = slow(1)", "def f(:"], set()),                                 # cannot tell: run all
+    (["T = slow(1)", "def f(T):\n    return T"], {0}),                     # f's own T
+    (["T = slow(1)", "def f(q):\n    T = q\n    return T"], {0}),          # assigned in f
+    (["T = slow(1)", "def f(q):\n    global T\n    T = q\n    return T"], set()),
+    (["k = slow(1)", "for k in range(3):\n    print(k)"], {0}),            # the loop's own k
+    (["k = slow(1)", "print([k for k in range(3)], k)"], set()),         # k read after
+    (["k = slow(1)", "def f(q, d=k):\n    return q"], set()),             # a default is read
 ])
 def test_demo_cells_are_left_out_only_when_nothing_needs_them(cells, left_out):
     assert demo_cells(cells, [r"slow\("]) == left_out
+
+
+@pytest.mark.parametrize("lab, words", [
+    ("04", ("sample_gripper(arm, 1.5)", "done = pick_and_place(arm, arm.world", "show = Arm(")),
+    ("05", ('rx150lab_cli(["set-id"', "stats = follower.follow(", "if runs:")),
+])
+def test_the_demonstrations_of_labs_04_and_05_are_left_out_but_no_exercise(lab, words):
+    from rx150lab.grading import load_suite
+    from rx150lab.grading.notebook import code_cells
+
+    root = Path(__file__).resolve().parents[1]
+    suite = load_suite(lab, root / "grading")
+    name = {"04": "04_pick_and_place.ipynb", "05": "05_two_arms.ipynb"}[lab]
+    for folder in ("solutions", "labs"):
+        cells = code_cells((root / folder / name).read_bytes())
+        left_out = demo_cells(cells, suite.demo_cells)
+        assert sorted(w for w in words if any(w in cells[i] for i in left_out)) == sorted(words)
+        assert all("def " not in cells[i] for i in left_out)
+
+
+def test_a_world_on_the_submissions_time_moves_with_its_sleeps_not_with_a_stalled_machine(
+        tmp_path, monkeypatch):
+    import rx150lab.grading.fasttime as fasttime
+
+    real = [100.0]
+    monkeypatch.setattr(fasttime.time, "monotonic", lambda: real[0])
+    grader = ClockFile(str(tmp_path / "clock"), max_step_s=0.05)
+    sandbox = SubmissionTime(str(tmp_path / "clock"))
+    clock = grader.clock()
+    t0 = clock.now()
+    real[0] += 0.01                 # the code computes for 10 ms: the world follows
+    assert clock.now() - t0 == pytest.approx(0.01)
+    real[0] += 3.0                  # the machine stalls for 3 s: 50 ms of it count
+    assert clock.now() - t0 == pytest.approx(0.06)
+    sandbox.sleep(2.0)              # a sleep counts in full
+    assert clock.now() - t0 == pytest.approx(2.06)
+    clock.hold()                    # a request is answered at one instant (in order)
+    real[0] += 0.02
+    first, second = clock.now(), clock.now()
+    assert first - t0 == pytest.approx(2.06) and second > first
+    clock.release()
+    assert clock.now() - t0 == pytest.approx(2.08)
+    real_time = ClockFile(str(tmp_path / "real"))   # a REAL_TIME suite: every second counts
+    clock = real_time.clock()
+    t0 = clock.now()
+    real[0] += 3.0
+    assert clock.now() - t0 == pytest.approx(3.0)
+
+
+def test_a_bus_is_quiet_once_every_byte_is_handled_and_every_reply_read(tmp_path):
+    grader = ClockFile(str(tmp_path / "clock"))
+    sandbox = SubmissionTime(str(tmp_path / "clock"))
+    assert sandbox.quiet()
+    sandbox.wrote(10)               # a ping went out
+    assert not sandbox.quiet()
+    grader.processed(10, 14)        # handled, and its 14-byte reply written back
+    assert not sandbox.quiet()
+    sandbox.read(14)                # and read
+    assert sandbox.quiet()
+    sandbox.wrote(10)               # a ping of an ID nobody has: handled, nothing answered
+    grader.processed(10, 0)
+    assert sandbox.quiet()
 
 
 def test_lab01s_symbolic_cells_are_the_only_ones_left_out():
@@ -349,24 +417,40 @@ def test_broken_suite_options_say_what_is_wrong(tmp_path, body, words):
 
 
 @linux
-def test_replies_on_the_graders_buses_may_be_late(tmp_path):
-    # the grader's simulated bus answers from another process: on a loaded machine a reply
-    # may come after the SDK's 34 ms, so its ports in the sandbox wait at least 250 ms
+def test_replies_on_the_graders_buses_may_be_late_but_a_quiet_bus_times_out_at_once(tmp_path):
+    # the grader's simulated bus answers from another process: on a loaded machine a reply may
+    # come after the SDK's 34 ms, so while one may still come (here: unread) its ports in the
+    # sandbox wait at least 1 s; once every byte sent was handled and every byte answered
+    # read or flushed, nothing can come, and a ping of an absent ID times out at once, the
+    # submission's clock moving on by the SDK's timeout (as a real bus takes)
     (tmp_path / "checks" / "lab90").mkdir(parents=True)
     (tmp_path / "checks" / "lab90" / "checks.py").write_text(
         "from rx150lab.grading import SimBusWorld, TaskCheck\n"
-        "CHECKS = [TaskCheck('t', 'timeouts', world=SimBusWorld, timeout_s=20,\n"
-        "                    verify=lambda o: None if o['returned'] == [250.0, 34.0] else\n"
-        "                    str(o['returned']))]\n")
-    body = '''import dynamixel_sdk as sdk
+        "def verify(o):\n"
+        "    late, result, other, waited = o['returned']\n"
+        "    ok = late == 1000.0 and result == -3001 and other == 34.0 and 0.03 < waited < 5\n"
+        "    return None if ok else str(o['returned'])\n"
+        "CHECKS = [TaskCheck('t', 'timeouts', world=SimBusWorld, timeout_s=20, verify=verify)]\n")
+    body = '''import time
+import dynamixel_sdk as sdk
+from rx150lab.dynamixel import protocol
 def timeouts(device):
-    found = []
-    for name in (device, "/dev/null"):
-        port = sdk.PortHandler(name)
-        port.setPacketTimeout(0)
-        port.isPacketTimeout()
-        found.append(round(port.packet_timeout, 3))
-    return found'''
+    port = sdk.PortHandler(device)
+    port.openPort()
+    port.writePort(list(protocol.ping(1)))
+    while port.getBytesAvailable() < 14:   # the reply is there, unread
+        pass
+    port.setPacketTimeout(0)
+    port.isPacketTimeout()
+    late = round(port.packet_timeout, 3)
+    port.clearPort()                       # now nothing is on its way
+    t0 = time.monotonic()
+    _, result, _ = sdk.PacketHandler(2.0).ping(port, 77)
+    waited = time.monotonic() - t0
+    other = sdk.PortHandler("/dev/null")
+    other.setPacketTimeout(0)
+    other.isPacketTimeout()
+    return [late, result, round(other.packet_timeout, 3), waited]'''
     nb = tmp_path / "sub.ipynb"
     nbformat.write(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(body)]), nb)
     batch = grade_batch("90", [nb], tmp_path / "out", checks_dir=tmp_path / "checks",
