@@ -16,7 +16,7 @@ class and their class-of-N time is extrapolated from that (said so in the table)
 suite has task checks (pick and place on a simulated world the grader owns, driven by the
 student's code over the servo bus); nbgrader runs the same checks in the student's kernel.
 
-    python benchmarks/grading.py                # labs 01 and 04; docs/benchmarks-grading.md
+    python benchmarks/grading.py                # labs 01 and 04; its section of docs/benchmarks.md
     python benchmarks/grading.py --quick        # lab 01, 10 submissions, one run, prints only
     python benchmarks/grading.py --labs 01 04 --runs 3 1 --baseline-n 10   # runs per lab
     python benchmarks/grading.py --labs 02 --baseline-n 100 --runs 3
@@ -45,7 +45,7 @@ import variants  # noqa: E402
 from rx150lab.grading.engine import grade_batch  # noqa: E402
 from rx150lab.grading.runner import ForkServer  # noqa: E402
 
-DOC = ROOT / "docs" / "benchmarks-grading.md"
+DOC = ROOT / "docs" / "benchmarks.md"
 GRADING = ROOT / "grading"
 
 

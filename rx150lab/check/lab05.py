@@ -238,20 +238,13 @@ def _mirror_verify(duration: float, rate_hz: float):
     return verify
 
 
-def task_problem_contacts(observed) -> str | None:
-    """A contact or an overload of any arm, in words (``lab04``'s)."""
-    from .lab04 import _contacts
-
-    return _contacts(observed)
-
-
 _SIDE_BY_SIDE = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.45], [0.0, 0.0, 1.0, 0.0],
                  [0.0, 0.0, 0.0, 1.0]]
 
 
 def _mirror_check(duration=4.0, rate_hz=100.0):
-    # the loop is paced by the servos' time: on a pty (the grader) the world runs in real time,
-    # as a follower's loop would on a real bus
+    # the loop is paced by the servos' time (Realtime Tick, follower.pause): in the notebook the
+    # world runs in real time, in the grader on the submission's clock
     world = functools.partial(WorldTask, arms=[{}, {"base_pose": _SIDE_BY_SIDE,
                                                     "ids": dict(SECOND_ARM_IDS)}],
                               hand=MIRROR_HAND, speed=1.0)
