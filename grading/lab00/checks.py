@@ -267,11 +267,22 @@ def _together(observed):
     return None
 
 
+def _first_write_order(observed, address: int) -> dict[int, int]:
+    """servo ID -> the place in the packet log of the first write of ``address`` to it (the
+    order on the wire: packets a held clock gives one time stay in order)."""
+    seen: dict[int, int] = {}
+    for k, e in enumerate(_writes(observed)):
+        if e.get("address") == address:
+            for i in e["ids"]:
+                seen.setdefault(i, k)
+    return seen
+
+
 def _profile_first(observed):
-    goals = _first_write(observed, GOAL_ADDRESS)
+    goals = _first_write_order(observed, GOAL_ADDRESS)
     for address, name in zip(PROFILE_ADDRESSES, ("profile_acceleration", "profile_velocity")):
-        profile = _first_write(observed, address)
-        late = [i for i, t in goals.items() if i in IDS.values() and profile.get(i, -1) > t]
+        profile = _first_write_order(observed, address)
+        late = [i for i, k in goals.items() if i in IDS.values() and profile.get(i, -1) > k]
         if late:
             return (f"servo {late[0]}'s {name} was written after its goal: the move had "
                     f"already started with the old profile (a step at full speed, the "

@@ -64,8 +64,9 @@ _F64 = struct.Struct("<d")
 #: the longest a sleep (or the grader) waits for the simulators to handle what was sent, s
 SYNC_TIMEOUT_S = 1.0
 #: the most real time (s) a world on the submission's time moves on between two readings (its
-#: packets), however long the machine kept the submission or the grader waiting
-MAX_STEP_S = 0.05
+#: packets), however long the machine kept the submission or the grader waiting: one physics
+#: step, so that a follower loop of a few packets a cycle keeps its rate on a loaded machine
+MAX_STEP_S = 0.005
 #: the longest a read of a serial port that found nothing waits for a byte before it returns
 #: (the SDK asks again; real time, and the read returns as soon as a byte arrives), s
 READ_WAIT_S = 0.002
