@@ -192,3 +192,22 @@ def test_the_hidden_checks_are_not_in_the_wheel(tmp_path):
     assert any(n.startswith("rx150lab/check/lab01.py") for n in names)   # public checks ship
     assert not [n for n in names if n.startswith("grading/") or "/grading/lab" in n
                 or re.search(r"lab\d\d/checks\.py$", n)]
+
+
+def test_lab00s_profile_order_is_judged_by_the_order_on_the_wire_not_by_time():
+    """A held clock gives packets of one chunk times that round to the same microsecond in the
+    log: the order of the packets, not their times, says which was written first."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("lab00_hidden_checks",
+                                                  ROOT / "grading" / "lab00" / "checks.py")
+    lab00 = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(lab00)
+    ids = [1, 2, 3, 4, 5]
+
+    def write(address):
+        return {"t": 1.0, "instruction": "sync_write", "address": address, "ids": ids}
+
+    goals, profile = write(lab00.GOAL_ADDRESS), [write(a) for a in lab00.PROFILE_ADDRESSES]
+    assert "written after its goal" in lab00._profile_first({"packets": [goals, *profile]})
+    assert lab00._profile_first({"packets": [*profile, goals]}) is None
