@@ -102,7 +102,8 @@ def check_moving_arm(n: int) -> None:
     each configuration at its frame: every frame moves all five joints."""
     arm, step = moving_arm(n)
     qs = frame_configurations(n)
-    assert np.all(np.abs(np.diff(qs, axis=0)) > 1e-6)
+    # (1e-8 rad: 10x the change below which the viewer leaves a transform unsent)
+    assert np.all(np.abs(np.diff(qs, axis=0)) > 1e-8)
     for k in range(1, len(qs)):
         step()
         q = arm.world.observe()["arms"][0]["joint_positions"]
