@@ -74,6 +74,49 @@ def test_the_effort_stops_at_the_finger_limits_between_calls(arm):
     assert arm.world.arms[0].servos[5].register("goal_pwm") == 0
 
 
+@settings(max_examples=15, deadline=None)
+@given(pwm=st.integers(150, 885), opening=st.booleans(), start=st.floats(0.0, 1.0))
+def test_pushed_fingers_are_looked_at_before_they_can_reach_their_limit(pwm, opening, start):
+    """Where waits are free the Arm looks at pushed fingers only when they could reach a limit:
+    the simulated fingers, free to move, must never get there sooner than it says."""
+    arm = Arm(clock=ManualClock(), gripper_pressure=1.0, gripper_pressure_upper_limit=pwm)
+    g, clock, servo = arm.gripper, arm.world.clock, arm.world.arms[0].servos[5]
+    lo, hi = RX150.gripper.finger_min, RX150.gripper.finger_max
+    # start somewhere along the travel (getting there from the other side), then push on
+    target = lo + 0.001 + start * (hi - lo - 0.002)
+    side = 1 if opening else -1          # +1: push open, coming from the closed side
+    g._push(-side, 0.0)
+    for _ in range(2000):
+        if (g.finger_position - target) * side <= 0:
+            break
+        clock.advance(0.001)
+    g._push(side, 0.0)
+    horn = arm.bus.read(6, "present_position", si=True)
+    due = g._guard_due(horn)
+    clock.advance(due)
+    f = g.finger_position
+    limit_m = hi - 2e-4 if opening else lo + 2e-4
+    assert (f < limit_m) if opening else (f > limit_m), (due, f)
+    assert servo.register("goal_pwm") == side * pwm
+    arm.close()
+
+
+def test_a_held_block_is_looked_at_seldom_where_waits_are_free(arm):
+    """A grasp's 1 s wait on a ManualClock: the fingers rest on a 40 mm block, 5 mm from their
+    closed limit, so the Arm needs to look only every ~0.17 s (not every 20 ms)."""
+    world = arm.world
+    world.add_block("red", (0.22, 0.0), size=0.04)
+    x, y, z = world.block_pose("red")[:3, 3]
+    arm.gripper.release()
+    arm.set_ee_pose_components(x=x, y=y, z=grasp_height(0.04, z), pitch=math.pi / 2)
+    reads = []
+    real = arm.bus.sync_read_registers
+    arm.bus.sync_read_registers = lambda *a, **k: reads.append(a) or real(*a, **k)
+    arm.gripper.grasp()
+    assert world.observe()["blocks"]["red"]["held_by"] == 0
+    assert 3 <= len(reads) <= 15, len(reads)   # every 20 ms would be 50
+
+
 def test_squeezing_in_position_mode_overloads_and_the_error_says_how_to_recover(arm):
     world = arm.world
     world.add_block("red", (0.22, 0.0), size=0.04)

@@ -167,3 +167,13 @@ def test_bus_benchmark_quick_mode_runs_and_leaves_the_doc_alone():
     assert re.search(r"\| RDT 0, Sync Read \| .* \| 1\.33 ms \(752 Hz\) \|", out.stdout)
     assert re.search(r"RDT 250 .* \| 3\.83 ms \(261 Hz\) \|", out.stdout)
     assert doc.read_text() == before
+
+
+def test_every_command_starts_without_the_notebook_libraries():
+    """Building the command line imports every command's options; nbformat (2 s of JSON-schema
+    set-up) and nbclient wait until a notebook is read."""
+    code = ("import sys, rx150lab.cli as c; c.build_parser(); "
+            "print(sorted(m for m in ('nbformat', 'nbclient', 'jsonschema') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

@@ -5,9 +5,12 @@ Overload on those servos (a reboot clears it); moving away is never blocked."""
 import numpy as np
 import pytest
 from _world_rig import BODY, Rig, grasp_height
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from rx150lab.dynamixel import ServoHardwareError
 from rx150lab.ik import analytic
+from rx150lab.model import RX150
 from rx150lab.sim import OVERLOAD_TIME_S, ManualClock
 from rx150lab.sim.world import World
 
@@ -117,3 +120,66 @@ def test_a_link_sweeping_into_a_tall_block_is_stopped(world):
     assert contact["obstacle"] == "block tower" and contact["joints"] == ["waist"]
     assert arm.joint_positions()[0] < 1.0
     assert world.block_pose("tower")[:3, 3].tolist() == pytest.approx([0.15, 0.15, 0.1])
+
+
+# -- the quick tests in front of the exact ones decide nothing themselves ---------------------
+
+def _exhaustive_contact(world, arm, pose):
+    """What the arm at ``pose`` meets among the blocks, every exact test run (no early-outs):
+    the reference the world's contact search must agree with."""
+    from rx150lab.sim.blocks import box_of, boxes_overlap, corners, segment_hits_box
+    from rx150lab.sim.grasp import CONTACT_TOL_M, _box_in_column, _frame
+
+    mine = world._carried_by(arm)
+    held = world._held[id(arm)]
+    carried_box = None
+    if held and held[0]._holders[0] is arm:
+        b = held[0]
+        carried_box = box_of(_frame(pose) @ b._grip, b.half)
+        if any(c[2] < -CONTACT_TOL_M for c in corners(carried_box)):
+            return "table", f"block {b.name}"
+        if _box_in_column(carried_box, arm.body):
+            return "base", f"block {b.name}"
+    for b in world._blocks.values():
+        if b.name in mine:
+            continue
+        box = world._box_in(arm, b)
+        if carried_box is not None and boxes_overlap(carried_box, box, CONTACT_TOL_M):
+            return f"block {b.name}", f"block {held[0].name}"
+        for part, p0, p1 in pose.segments():
+            if segment_hits_box(p0, p1, box, CONTACT_TOL_M):
+                return f"block {b.name}", part
+    return None
+
+
+@pytest.fixture(scope="module")
+def crowded():
+    """A world with a block held up in the gripper and six more around the arm."""
+    world = World(clock=ManualClock())
+    world.add_block("red", (0.22, 0.0), size=SIZE)
+    for k, (x, y, size) in enumerate([(0.15, 0.15, 0.06), (0.3, -0.1, 0.05), (-0.05, 0.2, 0.1),
+                                      (0.1, -0.2, 0.03), (0.25, 0.18, 0.08),
+                                      (-0.2, -0.1, 0.2)]):
+        world.add_block(f"b{k}", (x, y), size=size, yaw=0.3 * k)
+    rig = Rig(world)
+    rig.pick((0.22, 0.0, grasp_height(SIZE)))
+    assert world.blocks["red"].held_by is world.arms[0]
+    return world
+
+
+@settings(max_examples=400, deadline=None)
+@given(q=st.tuples(*[st.floats(lo, hi) for lo, hi in
+                     zip(RX150.lower.tolist(), RX150.upper.tolist())]),
+       finger=st.floats(RX150.gripper.finger_min, RX150.gripper.finger_max),
+       holding=st.booleans())
+def test_the_contact_search_agrees_with_every_exact_test_run(crowded, q, finger, holding):
+    arm = crowded.arms[0]
+    held = crowded._held[id(arm)]
+    saved = list(held)
+    if not holding:
+        held.clear()   # (the arm as if it held nothing: the same blocks, seen from outside)
+    try:
+        pose = arm.body.pose(list(q), finger)
+        assert crowded._contact_blocks(arm, pose) == _exhaustive_contact(crowded, arm, pose)
+    finally:
+        held[:] = saved

@@ -43,6 +43,9 @@ ON_EXIT = ("sleep", "hold", "torque_off")
 POLL_S = 0.01
 #: on a ManualClock (no wall time at stake) a move is read this often until its planned end
 MANUAL_POLL_S = 0.05
+#: the longest ``pause`` goes between two looks at pushed fingers there (well inside the
+#: Realtime Tick's 32.768 s wrap)
+MANUAL_GUARD_MAX_S = 1.0
 #: a blocking move may take this much longer than planned (s, and as a fraction) before it is
 #: reported as not finished
 TIMEOUT_MARGIN = (1.0, 0.5)
@@ -426,7 +429,8 @@ class Arm(Teaching):
                 regs = self._poll(guard)
                 elapsed = timer.feed(regs["realtime_tick"][0])
                 if guard:
-                    self.gripper._guard(float(regs["present_position"][-1]))
+                    horn = float(regs["present_position"][-1])
+                    self.gripper._guard(horn)
                 busy = (regs["moving"][:n] != 0) | (regs["moving_status"][:n].astype(int)
                                                     & _MOVING_STATUS_PROFILE != 0)
                 if not busy.any():
@@ -438,10 +442,13 @@ class Arm(Teaching):
                         f"move began (planned: {expected:.2f} s). Something may be holding it "
                         f"back; check arm.get_joint_positions() against "
                         f"arm.get_joint_commands()."))
-                if manual and not guard and elapsed + POLL_S < expected:
-                    self._pause(min(MANUAL_POLL_S, expected - elapsed))
-                else:
-                    self._pause(POLL_S)
+                step = POLL_S
+                if manual and elapsed + POLL_S < expected:
+                    step = min(MANUAL_POLL_S, expected - elapsed)
+                    if self.gripper.guarding:  # still pushing: look before a finger can pass
+                        # (and at most as often as Interbotix's 50 Hz finger timer)
+                        step = max(GUARD_PERIOD_S, min(step, self.gripper._guard_due(horn)))
+                self._pause(step)
         except BaseException:
             self._halt()
             raise
@@ -462,15 +469,21 @@ class Arm(Teaching):
                 return
             timer = TickTimer()
             gid = self.all_ids[-1]
+            manual = math.isinf(self.speed) or timing.WAITS_ARE_FREE
             while True:
                 regs = self.bus.sync_read_registers([gid], ["realtime_tick", "present_position"],
                                                     si=True)
                 left = seconds - timer.feed(regs["realtime_tick"][0])
-                self.gripper._guard(float(regs["present_position"][0]))
+                horn = float(regs["present_position"][0])
+                self.gripper._guard(horn)
                 if left <= 0:
                     return
+                period = GUARD_PERIOD_S
+                if manual:  # a wait is free, a look is a packet: look when a finger could pass
+                    period = min(MANUAL_GUARD_MAX_S,
+                                 max(GUARD_PERIOD_S, self.gripper._guard_due(horn)))
                 # at least a tick (1 ms), so that the Realtime Tick moves on
-                self._pause(max(0.001, min(GUARD_PERIOD_S, left)))
+                self._pause(max(0.001, min(period, left)))
 
     @property
     def speed(self) -> float:
@@ -608,7 +621,7 @@ class Arm(Teaching):
         name = self._name_of[sid]
         self.bus.reboot(sid)
         if name == self.model.gripper_name:
-            self.gripper._direction = 0
+            self.gripper._direction = self.gripper._pwm = 0
             if self.bus.operating_mode(sid) != "pwm":
                 self.bus.set_operating_mode(sid, "pwm")
             self.bus.write(sid, "goal_pwm", 0)

@@ -44,8 +44,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import nbformat
-
 __all__ = [
     "BEGIN_SOLUTION", "END_SOLUTION", "BEGIN_HIDDEN", "END_HIDDEN", "HINT", "SOLUTION_ONLY_TAG",
     "ReleaseError", "release_source", "release_notebook", "release_text", "clean_notebook",
@@ -252,8 +250,17 @@ def stored_outputs(nb) -> list[int]:
             if c.cell_type == "code" and (c.get("outputs") or c.get("execution_count"))]
 
 
+def _nbformat():
+    """nbformat, imported when a notebook is read or written (its JSON-schema checker costs
+    about 2 s to import, which every ``rx150lab`` command would pay otherwise)."""
+    import nbformat
+
+    return nbformat
+
+
 def notebook_text(nb) -> str:
     """The notebook as JSON text, the same bytes for the same notebook every time."""
+    nbformat = _nbformat()
     nbformat.validate(nb)
     return nbformat.writes(nb, version=4) + "\n"
 
@@ -277,7 +284,7 @@ def release_notebook(nb, name: str):
 
 def _read(path: Path):
     try:
-        return nbformat.reads(path.read_text(encoding="utf-8"), as_version=4)
+        return _nbformat().reads(path.read_text(encoding="utf-8"), as_version=4)
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise ReleaseError(f"{path}: cannot be read as a notebook ({exc}).") from None
 
@@ -285,7 +292,7 @@ def _read(path: Path):
 def release_text(text: str, name: str) -> str:
     """Master notebook JSON -> the student notebook's JSON."""
     try:
-        nb = nbformat.reads(text, as_version=4)
+        nb = _nbformat().reads(text, as_version=4)
     except ValueError as exc:
         raise ReleaseError(f"{name}: cannot be read as a notebook ({exc}).") from None
     return notebook_text(release_notebook(nb, name))

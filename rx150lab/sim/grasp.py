@@ -100,30 +100,50 @@ class Grasping:
         if pending is not None:  # the block the fingers are closing on (and pushing, if free)
             mine.add(pending[0].name)
         held = self._held[id(arm)]
-        carried_box = None
+        carried = carried_box = None
+        # Each exact test below is skipped when the two bounding spheres (or a sphere and the
+        # arm's bounding box) are apart: most physics steps see nothing near.
         if held and held[0]._holders[0] is arm:
-            b = held[0]
-            carried_box = box_of(_frame(pose) @ b._grip, b.half)
-            part = f"block {b.name}"
-            world_box = carried_box if arm._base_identity else transform_box(
-                carried_box, arm._base_pose.tolist())
-            if arm.table and any(c[2] < -CONTACT_TOL_M for c in corners(world_box)):
-                return "table", part
-            if arm.base_column and _box_in_column(carried_box, arm.body):
-                return "base", part
-        segments = pose.segments()
-        lo, hi = _bounds([p for _, a, b in segments for p in (a, b)])
+            carried = held[0]
+            cc, cr = _carried_sphere(pose, carried)
+            part = f"block {carried.name}"
+            if arm.table:
+                cz = cc[2] if arm._base_identity else _height(arm._base_pose, cc)
+                if cz - cr < -CONTACT_TOL_M:
+                    carried_box = box_of(_frame(pose) @ carried._grip, carried.half)
+                    world_box = carried_box if arm._base_identity else transform_box(
+                        carried_box, arm._base_pose.tolist())
+                    if any(c[2] < -CONTACT_TOL_M for c in corners(world_box)):
+                        return "table", part
+            body = arm.body
+            if arm.base_column and math.hypot(cc[0], cc[1]) < cr + body.base_radius and \
+                    cc[2] - cr < body.base_height:
+                if carried_box is None:
+                    carried_box = box_of(_frame(pose) @ carried._grip, carried.half)
+                if _box_in_column(carried_box, body):
+                    return "base", part
+        lo, hi = _reach_bounds(pose, arm.body.pad_reach)
+        segments = None
         for b in self._blocks.values():
             if b.name in mine:
                 continue
             box = self._box_in(arm, b)
             c, _, e = box
-            r = e * 1.7321 + CONTACT_TOL_M
-            if carried_box is not None and boxes_overlap(carried_box, box, CONTACT_TOL_M):
-                return f"block {b.name}", f"block {held[0].name}"
+            r = e * _SQRT3 + CONTACT_TOL_M
+            if carried is not None and \
+                    _dist2(c, cc) < (r + cr) * (r + cr):
+                if carried_box is None:
+                    carried_box = box_of(_frame(pose) @ carried._grip, carried.half)
+                if boxes_overlap(carried_box, box, CONTACT_TOL_M):
+                    return f"block {b.name}", f"block {carried.name}"
             if any(c[k] < lo[k] - r or c[k] > hi[k] + r for k in range(3)):
                 continue
-            for part, p0, p1 in segments:
+            if segments is None:
+                segments = pose.segments()
+                reach = arm.body.pad_reach
+            # the links first; the pads only when the block is within their reach
+            near = _dist2(c, pose.links[3]) < (r + reach) * (r + reach)
+            for part, p0, p1 in (segments if near else segments[:3]):
                 if segment_hits_box(p0, p1, box, CONTACT_TOL_M):
                     return f"block {b.name}", part
         return None
@@ -287,9 +307,37 @@ def _frame(pose) -> np.ndarray:
     return np.array([[ax[0], ay[0], az[0], p[0]], [ax[1], ay[1], az[1], p[1]],
                      [ax[2], ay[2], az[2], p[2]], [0.0, 0.0, 0.0, 1.0]])
 
-def _bounds(points) -> tuple[list[float], list[float]]:
-    xs, ys, zs = zip(*points)
-    return [min(xs), min(ys), min(zs)], [max(xs), max(ys), max(zs)]
+_SQRT3 = math.sqrt(3.0)
+
+
+def _reach_bounds(pose, pad_reach: float) -> tuple[list[float], list[float]]:
+    """A box around every part of ``pose``: its link points, and the pads, which lie within
+    ``pad_reach`` of fingers_link."""
+    xs, ys, zs = zip(*pose.links)
+    fl = pose.links[3]
+    return ([min(*xs, fl[0] - pad_reach), min(*ys, fl[1] - pad_reach),
+             min(*zs, fl[2] - pad_reach)],
+            [max(*xs, fl[0] + pad_reach), max(*ys, fl[1] + pad_reach),
+             max(*zs, fl[2] + pad_reach)])
+
+
+def _carried_sphere(pose, block: Block) -> tuple[tuple[float, float, float], float]:
+    """Centre (base frame) and radius of a sphere around a block held in ``pose``'s gripper."""
+    (ax, ay, az), p = pose.axes, pose.ee
+    gx, gy, gz = block._grip[:3, 3].tolist()
+    return ((p[0] + ax[0] * gx + ay[0] * gy + az[0] * gz,
+             p[1] + ax[1] * gx + ay[1] * gy + az[1] * gz,
+             p[2] + ax[2] * gx + ay[2] * gy + az[2] * gz), block.half * _SQRT3)
+
+
+def _height(base_pose: np.ndarray, p) -> float:
+    """The world height of a base-frame point."""
+    row = base_pose[2]
+    return float(row[0] * p[0] + row[1] * p[1] + row[2] * p[2] + row[3])
+
+
+def _dist2(a, b) -> float:
+    return (a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2
 
 
 def _rests_on(b: Block, base: Block) -> bool:
