@@ -16,7 +16,7 @@ class and their class-of-N time is extrapolated from that (said so in the table)
 suite has task checks (pick and place on a simulated world the grader owns, driven by the
 student's code over the servo bus); nbgrader runs the same checks in the student's kernel.
 
-    python benchmarks/grading.py                # labs 01 and 04; its section of docs/benchmarks.md
+    python benchmarks/grading.py                # every lab; its section of docs/benchmarks.md
     python benchmarks/grading.py --quick        # lab 01, 10 submissions, one run, prints only
     python benchmarks/grading.py --labs 01 04 --runs 3 1 --baseline-n 10   # runs per lab
     python benchmarks/grading.py --labs 02 --baseline-n 100 --runs 3
@@ -51,6 +51,16 @@ GRADING = ROOT / "grading"
 
 def load() -> str:
     return "/".join(f"{x:.1f}" for x in os.getloadavg())
+
+
+def loop_s() -> float:
+    """How fast this shared machine runs plain Python now: seconds for a loop of 10**7
+    additions. Runs at different speeds are not comparable."""
+    t0 = time.perf_counter()
+    total = 0
+    for i in range(10**7):
+        total += i
+    return time.perf_counter() - t0
 
 
 # --- the class -------------------------------------------------------------------------------
@@ -248,7 +258,8 @@ def _span(xs):
 
 
 def bench_lab(lab: str, n: int, runs: int, jobs: int, baseline_n: int, tmp: Path,
-              with_nbgrader: bool, demo_compare: bool) -> list[str]:
+              with_nbgrader: bool, demo_compare: bool) -> tuple[list[str], float]:
+    """The lab's section of the report, and rx150lab grade's median time for the class."""
     cls = class_of(lab, n, tmp / f"class{lab}")
     kinds = {p.stem: kind for p, kind in cls}
     sample = [p for p, _ in cls[:baseline_n]]   # the class repeats every 10: the same mix
@@ -310,12 +321,12 @@ def bench_lab(lab: str, n: int, runs: int, jobs: int, baseline_n: int, tmp: Path
                      f"{_med(walls):.1f} s) | {_report.fmt_time(_med(walls) / len(sample))} |")
     lines += ["", f"Load average (1/5/15 min) before → after each run: {'; '.join(loads)}.", ""]
     lines += [f"Scores: {who}: {v}." for who, v in verdicts.items()]
-    return lines
+    return lines, _med(ours_wall)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--labs", nargs="+", default=["01", "04"])
+    ap.add_argument("--labs", nargs="+", default=["00", "01", "02", "03", "04", "05"])
     ap.add_argument("-n", type=int, default=100, help="submissions per class (default 100)")
     ap.add_argument("--runs", type=int, nargs="+", default=[3],
                     help="runs per lab (one number for every lab, or one per lab); the median "
@@ -340,25 +351,36 @@ def main(argv=None) -> int:
     cmd = "python benchmarks/grading.py" + ("" if not given else " " + " ".join(given))
 
     def report(sections, pending):
+        summary = ["| lab | a class of 100, rx150lab grade | target | |", "|---|---|---|---|"]
+        for lab, wall in walls.items():
+            target = 60.0 if lab == "01" else 300.0
+            summary.append(f"| {lab} | {wall:.1f} s | under {target:.0f} s | "
+                           f"{'met' if wall < target else '**missed**'} |")
         return "\n".join([
             "## Grading a class", "",
             f"`{cmd}` — {_report.machine()}, {os.cpu_count()} cores shared with other "
-            f"engineers' work (load averages below).", "",
+            f"engineers' work (load averages below). A Python loop of 10**7 additions took "
+            f"{speeds[0]:.2f} s before the run and "
+            f"{', '.join(f'{x:.2f}' for x in speeds[1:]) or '-'} s after each lab (the "
+            f"machine's speed: other tenants' load changes it).", "",
             f"The fork server (the course's libraries imported once per run) starts in "
             f"{startup:.2f} s; it is inside the rx150lab times below. Targets: a class of 100 "
             f"of lab 01 in under 60 s on 2 cores; every lab's class of 100 in under 5 minutes.",
-            "", *sections,
+            "", *(summary + [""] if walls else []), *sections,
             *([f"(still running: lab {', '.join(pending)})", ""] if pending else []),
             "" if with_nbgrader else "nbgrader's `autograde` is not in this run (install the "
                                      "`bench` extra).",
         ])
 
-    sections = []
+    sections, walls = [], {}
+    speeds = [loop_s()]
     with tempfile.TemporaryDirectory(prefix="rx150lab-bench-") as tmp:
         for k, lab in enumerate(args.labs):
-            sections += bench_lab(lab, args.n, runs[lab], args.jobs,
-                                  min(args.baseline_n, args.n), Path(tmp), with_nbgrader,
-                                  demo_compare=lab == "01") + [""]
+            lines, walls[lab] = bench_lab(lab, args.n, runs[lab], args.jobs,
+                                          min(args.baseline_n, args.n), Path(tmp),
+                                          with_nbgrader, demo_compare=lab == "01")
+            sections += lines + [""]
+            speeds.append(loop_s())
             if not args.quick:   # each lab as it is done: a long run loses nothing
                 _report.write_section("grading", report(sections, args.labs[k + 1:]), doc=DOC)
     text = report(sections, [])

@@ -57,11 +57,42 @@ def test_any_bytes_are_a_notebook_or_a_reason(data):
         assert all(isinstance(c, str) for c in cells)
 
 
+_JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.text(max_size=20),
+                     lambda inner: st.lists(inner, max_size=4)
+                     | st.dictionaries(st.sampled_from(["cell_type", "source", "cells", "x"]),
+                                       inner, max_size=4), max_leaves=12)
+
+
+@settings(max_examples=200, derandomize=True)
+@given(cells=st.lists(_JSON | st.fixed_dictionaries(
+    {"cell_type": st.sampled_from(["code", "markdown"]),
+     "source": st.text(max_size=30) | st.lists(st.text(max_size=10), max_size=3) | _JSON}),
+    max_size=5), version=st.sampled_from([3, 4, 5]))
+def test_any_notebook_shaped_json_is_cells_or_a_reason(cells, version):
+    data = json.dumps({"nbformat": version, "nbformat_minor": 0, "metadata": {},
+                       "cells": cells, "worksheets": [{"cells": cells}]}).encode()
+    try:
+        found = code_cells(data)
+    except NotebookInvalid as exc:
+        assert str(exc)
+    else:
+        assert all(isinstance(c, str) for c in found)
+
+
+def test_an_older_notebook_format_is_converted():
+    old = {"nbformat": 3, "nbformat_minor": 0, "metadata": {}, "worksheets": [
+        {"cells": [{"cell_type": "code", "input": "x = 1", "outputs": [], "language": "python"},
+                   {"cell_type": "markdown", "source": "text"}], "metadata": {}}]}
+    assert code_cells(json.dumps(old).encode()) == ["x = 1"]
+
+
 @pytest.mark.parametrize("data, words", [
     (b"{", "not valid JSON"), (b"[1, 2]", "not a Jupyter notebook"),
     (b"\xff\xfe\x00", "not text"), (b'{"cells": [{"cell_type": "code"}]}', "format version"),
     (b'{"nbformat": 4, "nbformat_minor": 5, "metadata": {}, "cells": [{"cell_type": "code", '
      b'"source": 3, "metadata": {}, "outputs": []}]}', "not text"),
+    (b'{"nbformat": 4, "cells": [1]}', "not a JSON object"),
+    (b'{"nbformat": 4, "worksheets": []}', "no cells"),
 ])
 def test_broken_notebooks_say_what_is_wrong(data, words):
     with pytest.raises(NotebookInvalid, match=words):
@@ -371,3 +402,19 @@ def test_landlock_is_reported(tmp_path):
     batch = grade_batch("99", [DATA / "master.ipynb"], tmp_path, checks_dir=CHECKS,
                         progress=False)
     assert batch.results[0].landlock == landlock_abi()
+
+
+def test_cells_that_only_run_public_checks_are_left_out_while_grading():
+    """The grader runs the public checks itself: a cell of nothing but ``check(...)`` calls is
+    for the student's eyes; a cell that also does something else runs."""
+    from rx150lab.grading.notebook import PUBLIC_CHECK_CELL, demo_cells
+
+    cells = ['def fk(q):\n    return q', 'check("lab01.fk")', "check('lab01')  # all of them\n",
+             'check("lab01.fk")\ncheck("lab01.rot2");', 'x = fk(1)\ncheck("lab01")',
+             'result = check("lab01")', 'check(name)', 'def check(x):\n    pass']
+    assert demo_cells(cells, [PUBLIC_CHECK_CELL]) == {1, 2, 3}
+    root = Path(__file__).resolve().parent.parent / "solutions"
+    for master in sorted(root.glob("0*.ipynb")):
+        found = code_cells(master.read_bytes())
+        left_out = demo_cells(found, [PUBLIC_CHECK_CELL])
+        assert left_out and all(found[i].lstrip().startswith("check(") for i in left_out)

@@ -21,6 +21,7 @@ import sympy
 from rx150lab import RX150, Arm, ik
 from rx150lab.check import lab03, run_check
 from rx150lab.check.lab03 import CHECKS
+from rx150lab.check.lab03_stream import LoggedArm
 from rx150lab.kinematics import fk
 from rx150lab.trajectory import polynomial_trajectory
 
@@ -275,7 +276,7 @@ def test_the_stream_is_judged_on_what_reached_the_servos_not_on_what_was_returne
 
 
 def test_the_checked_stream_world_logs_every_goal_sent_even_repeats():
-    world = lab03._LoggedArm()
+    world = LoggedArm()
     port = world.start_in_process()[0]
     try:
         with Arm(port, on_exit="hold") as arm:

@@ -1,4 +1,4 @@
-"""The task world of labs 04-05 (``rx150lab.grading.world_task``) and their task checks.
+"""The task world of labs 04-05 (``rx150lab.check.world_task``) and their task checks.
 
 The world is judged from outside: a pick and place is done with the library's own reference
 (``rx150lab.arm.pick_place``), or with deliberate mistakes, by an Arm that reaches the world only
@@ -23,9 +23,9 @@ from rx150lab import Arm, Viewer
 from rx150lab.arm import SECOND_ARM_IDS
 from rx150lab.arm.pick_place import finger_roll, grasp_height, pick_and_place
 from rx150lab.check import lab04, lab05
+from rx150lab.check.tasks import TaskCheck
+from rx150lab.check.world_task import WorldTask
 from rx150lab.dynamixel.errors import ServoHardwareError
-from rx150lab.grading.tasks import TaskCheck
-from rx150lab.grading.world_task import WorldTask
 from rx150lab.sim import ManualClock
 
 linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="ptys are Linux's")

@@ -21,6 +21,7 @@ import numpy as np
 
 from rx150lab import ik
 from rx150lab.check import lab03 as public
+from rx150lab.check.lab03_stream import stream_check
 from rx150lab.kinematics import fk
 from rx150lab.model import RX150
 
@@ -176,7 +177,7 @@ TRIM = [
 _START = [0.4, 0.1, 0.2, 0.9, -0.4]   # where a hand left the arm before the stream
 
 STREAM = [
-    hidden(public._stream_check("a seeded random quintic of 1 s",
+    hidden(stream_check("a seeded random quintic of 1 s",
                                 public._quintic_samples(
                                     _r(_rng.uniform(-0.5, 0.5, 5)), _r(_rng.uniform(-0.5, 0.5, 5)),
                                     1.0, 40.0), 40.0, start_q=_START),

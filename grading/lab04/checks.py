@@ -23,8 +23,8 @@ import numpy as np
 
 from rx150lab import ik
 from rx150lab.check import lab04 as public
+from rx150lab.check.world_task import WorldTask
 from rx150lab.grading import TaskCheck
-from rx150lab.grading.world_task import WorldTask
 from rx150lab.kinematics import pose_from_components
 
 _rng = np.random.default_rng(2004)   # seeded: every student gets the same inputs

@@ -18,9 +18,9 @@ import math
 
 import numpy as np
 
-from ..grading.tasks import SimBusWorld, TaskCheck
 from ..model import RX150
 from .core import Check
+from .tasks import SimBusWorld, TaskCheck
 from .verify import _fmt, _numeric, close
 
 __all__ = ["CHECKS"]

@@ -19,11 +19,11 @@ import math
 
 import numpy as np
 
-from ..grading.tasks import TaskCheck
-from ..grading.world_task import WorldTask
 from ..model import RX150
 from .core import Check
+from .tasks import TaskCheck
 from .verify import _fmt, _numeric, close
+from .world_task import WorldTask
 
 __all__ = ["CHECKS", "FINGER_REACH", "TIP_CLEARANCE_M", "PLACE_TOL_M", "task_problem",
            "contact_problem", "grasp_height", "block_pose"]

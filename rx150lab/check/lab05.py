@@ -17,12 +17,12 @@ import math
 import numpy as np
 
 from ..arm.connect import SECOND_ARM_IDS
-from ..grading.tasks import SimBusWorld, TaskCheck
-from ..grading.world_task import WorldTask
 from ..model import RX150, SERVO_MODEL_NUMBERS
 from .core import Check
 from .lab04 import _closest_approach, contact_problem, task_problem
+from .tasks import SimBusWorld, TaskCheck
 from .verify import _fmt, close
+from .world_task import WorldTask
 
 __all__ = ["CHECKS", "facing", "MIRROR_HAND", "LAG_S", "TRACK_TOL_RAD", "MIN_RATE_HZ"]
 

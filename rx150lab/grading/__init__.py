@@ -9,9 +9,9 @@ autograder zip. Suites: ``suite`` (public checks from ``rx150lab.check.labNN``, 
 ``grading/labNN/checks.py``), task checks on a grader-owned simulator: ``tasks``.
 """
 
+from ..check.tasks import SimBusWorld, TaskCheck
 from .grade import STATUSES, Limits, SubmissionResult, grade_submission
 from .suite import Suite, SuiteError, load_suite
-from .tasks import SimBusWorld, TaskCheck
 
 __all__ = ["Limits", "SubmissionResult", "grade_submission", "STATUSES", "Suite", "SuiteError",
            "load_suite", "TaskCheck", "SimBusWorld"]

@@ -141,7 +141,7 @@ class ClockFile:
 class SubmissionClock:
     """``now()`` = the real monotonic clock + the submission's offset; never goes back.
     ``processed(n, replied)`` is for the simulators that run on it (the task worlds' pty
-    servers call it, ``rx150lab.grading.tasks``).
+    servers call it, ``rx150lab.check.tasks``).
 
     With ``source.max_step_s`` set (the grader sets it when the submission runs on its own
     time), the real clock moves the world at most that far between two readings: a machine

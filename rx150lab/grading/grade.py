@@ -23,11 +23,11 @@ from pathlib import Path
 
 from ..check import CheckResult, to_plain
 from ..check.core import describe_call, failure, verdict
+from ..check.tasks import TaskCheck, make_world
 from .fasttime import MAX_STEP_S, ClockFile
-from .notebook import NotebookInvalid, code_cells, demo_cells
+from .notebook import PUBLIC_CHECK_CELL, NotebookInvalid, code_cells, demo_cells
 from .runner import ForkServer, Sandbox, SandboxUnavailable, recv_until
 from .suite import Suite
-from .tasks import TaskCheck, make_world
 
 __all__ = ["Limits", "SubmissionResult", "grade_submission", "STATUSES"]
 
@@ -282,7 +282,8 @@ def grade_submission(path: str | Path, name: str, suite: Suite, limits: Limits,
         result.execution_time = time.monotonic() - t0
         return result
     run = _Run(suite, cells, limits, t0 + limits.timeout_s)
-    run.skip |= demo_cells(cells, suite.demo_cells)
+    # (the public checks' own cells too: the grader runs those checks itself)
+    run.skip |= demo_cells(cells, (*suite.demo_cells, PUBLIC_CHECK_CELL))
     scratch = tempfile.mkdtemp(prefix="rx150lab-sub-")
     worlds: dict = {}
     boxes_started = 0

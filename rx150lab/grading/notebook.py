@@ -15,7 +15,8 @@ import ast
 import json
 import re
 
-__all__ = ["code_cells", "NotebookInvalid", "MAX_NOTEBOOK_BYTES", "demo_cells"]
+__all__ = ["code_cells", "NotebookInvalid", "MAX_NOTEBOOK_BYTES", "demo_cells",
+           "PUBLIC_CHECK_CELL"]
 
 #: larger than any honest notebook with cleared outputs (and a bound on what we parse)
 MAX_NOTEBOOK_BYTES = 50 * 2**20
@@ -42,24 +43,32 @@ def code_cells(data: bytes) -> list[str]:
         raise NotebookInvalid(f"the file is not valid JSON (line {exc.lineno}, column "
                               f"{exc.colno}: {exc.msg}); it may be damaged or not a notebook. "
                               f"Re-download it from JupyterLab (File > Download)") from None
-    if not isinstance(raw, dict) or not isinstance(raw.get("cells"), list):
+    older = isinstance(raw, dict) and isinstance(raw.get("worksheets"), list)  # format 3
+    if not isinstance(raw, dict) or not (isinstance(raw.get("cells"), list) or older):
         raise NotebookInvalid("the file is JSON but not a Jupyter notebook (it has no cells)")
     if not isinstance(raw.get("nbformat"), int) or raw["nbformat"] < 3:
         raise NotebookInvalid("the file has no notebook format version (nbformat): it is not a "
                               "Jupyter notebook, or was damaged by an editor")
-    import nbformat
+    found = raw.get("cells")
+    if raw["nbformat"] != 4:   # an older format: nbformat converts it (and costs 2 s to import)
+        import nbformat
 
-    try:
-        nb = nbformat.reads(text, as_version=4)
-    except Exception as exc:  # nbformat raises many kinds on odd input
-        raise NotebookInvalid(f"the notebook could not be read ({type(exc).__name__}: "
-                              f"{str(exc)[:200]})") from None
+        try:
+            found = nbformat.reads(text, as_version=4).cells
+        except Exception as exc:  # nbformat raises many kinds on odd input
+            raise NotebookInvalid(f"the notebook could not be read ({type(exc).__name__}: "
+                                  f"{str(exc)[:200]})") from None
+    if not isinstance(found, list):
+        raise NotebookInvalid("the file is JSON but not a Jupyter notebook (it has no cells)")
     cells = []
-    for cell in nb.cells:
+    for cell in found:
+        if not isinstance(cell, dict):
+            raise NotebookInvalid("a cell of the notebook is not a JSON object: the file was "
+                                  "damaged, or is not a Jupyter notebook")
         if cell.get("cell_type") != "code":
             continue
         source = cell.get("source", "")
-        if isinstance(source, list):
+        if isinstance(source, list) and all(isinstance(line, str) for line in source):
             source = "".join(source)
         if not isinstance(source, str):
             raise NotebookInvalid("a code cell's source is not text")
@@ -159,6 +168,11 @@ def _reads(tree: ast.AST) -> set[str]:
 
     visit(tree, frozenset())
     return found
+
+
+#: a cell that only runs public checks (``check("lab04.grasp_pose")``): the grader runs the same
+#: checks itself, so such cells print for the student and are left out while grading
+PUBLIC_CHECK_CELL = r"\A\s*(?:check\(\s*(['\"])lab\d\d[\w.]*\1\s*\)\s*;?\s*(?:#[^\n]*)?\s*)+\Z"
 
 
 def demo_cells(cells: list[str], patterns: tuple[str, ...] | list[str]) -> set[int]:

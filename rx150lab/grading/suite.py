@@ -10,7 +10,7 @@ For lab NN the suite is, in this order:
 
    - ``CHECKS``: a list of ``rx150lab.check.Check`` (usually visibility "hidden" or
      "after_due_date", seeded random inputs, edge cases), and optionally ``TaskCheck``s
-     (``rx150lab.grading.tasks``) judged on a simulator the grader owns;
+     (``rx150lab.check.tasks``) judged on a simulator the grader owns;
    - optionally ``PUBLIC_POINTS = {"check name": points}`` to reweigh public checks,
      ``INCLUDE_PUBLIC = False`` to leave them out, ``REAL_TIME = True`` to grade on the
      real clock (by default a submission's sleeps take no time: ``fasttime``), and
@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ..check import Check
-from .tasks import TaskCheck
+from ..check.tasks import TaskCheck
 
 __all__ = ["Suite", "load_suite", "default_checks_dir", "SuiteError"]
 

@@ -1,7 +1,7 @@
 """A task world with blocks: pick and place, two arms and a hand-over, judged on a simulated
 ``World`` the checker owns.
 
-``WorldTask`` follows ``SimBusWorld``'s protocol (``rx150lab.grading.tasks``): ``start()``
+``WorldTask`` follows ``SimBusWorld``'s protocol (``rx150lab.check.tasks``): ``start()``
 builds the world (a table, blocks, one or more RX150s) and serves each of its buses on a
 pseudo-terminal, returning one device path per arm (arms sharing a bus share a path);
 ``start_in_process()`` returns opened ports instead (the notebook's own public checks);

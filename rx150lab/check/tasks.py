@@ -33,7 +33,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..check.core import validate_check
+from .core import validate_check
 
 __all__ = ["TaskCheck", "SimBusWorld", "make_world", "serve_counted", "MAX_PACKETS"]
 
