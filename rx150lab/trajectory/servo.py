@@ -102,9 +102,9 @@ def trapezoid_profile(q0: ArrayLike, q1: ArrayLike, moving_time: float, accel_ti
     pv = int(seconds_to_profile_ms(moving_time))
     pa = int(seconds_to_profile_ms(accel_time))
     caps = _speed_limits(speed_limit, q0.size)
-    motions = [servo_profile.profile_move(float(a), 0.0, float(b), pv, pa, time_based=True,
-                                          speed_cap=float(c))
-               for a, b, c in zip(q0, q1, caps)]
+    # (the servos' rule, without its argument checks: every argument was checked above)
+    motions = [servo_profile._profile_move(a, 0.0, b, pv, pa, True, c, 1.0, 0.0)
+               for a, b, c in zip(q0.tolist(), q1.tolist(), caps.tolist())]
     duration = max(m.end for m in motions)
     return _from_evaluator(_trapezoid_evaluator(motions), _times(0.0, duration, n, rate_hz),
                            q0.size)
