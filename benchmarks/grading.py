@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import statistics
 import subprocess
@@ -170,9 +171,11 @@ def _nbgrader_source(lab: str, checks: Path):
     suite = load_suite(lab, checks)
     nb = nbformat.read(ROOT / "solutions" / variants.MASTERS[lab], as_version=4)
     for cell in nb.cells:
-        if cell.cell_type != "code":
-            continue
         meta = None
+        if cell.cell_type != "code":
+            # a written answer: its markers out (nbgrader only takes them in graded cells)
+            cell.source = re.sub(r"^.*(BEGIN|END) SOLUTION.*\n?", "", cell.source, flags=re.M)
+            continue
         if "### BEGIN SOLUTION" in cell.source:
             meta = {"solution": True, "grade": False, "locked": False}
         elif cell.source.strip().startswith(f'check("lab{lab}.'):
@@ -284,9 +287,13 @@ def bench_lab(lab: str, n: int, runs: int, jobs: int, baseline_n: int, tmp: Path
         rows["nbclient"].append((wall, _med(each)))
         if with_nbgrader:
             course = tmp / f"nbgrader{lab}-{r}"
-            wall, scores = nbgrader(lab, sample, course, GRADING)
-            rows["nbgrader"].append((wall, wall / len(sample)))
-            verdicts["nbgrader"] = sanity(lab, scores, {k: kinds[k] for k in scores})
+            try:
+                wall, scores = nbgrader(lab, sample, course, GRADING)
+            except RuntimeError as exc:   # say so in the report, and go on with the next lab
+                verdicts["nbgrader"] = f"FAILED ({str(exc)[-300:]!r})"
+            else:
+                rows["nbgrader"].append((wall, wall / len(sample)))
+                verdicts["nbgrader"] = sanity(lab, scores, {k: kinds[k] for k in scores})
         loads.append(f"{before} → {load()}")
         print(f"lab {lab} run {r + 1}/{runs}: load {loads[-1]}", file=sys.stderr)
 
