@@ -273,7 +273,10 @@ def test_a_port_that_vanishes_mid_scan_is_one_error_line(pty_sim):
     assert scan.returncode == 1, err
     assert "Traceback" not in err and err.count("\n") == 1, err
     assert err.startswith("error: ") and path in err
-    # and the port that is gone now is a missing port, not a hang or a traceback
+    # and the port that is gone now is a missing port, not a hang or a traceback (unless the
+    # kernel has already given its number to a pty another test opened meanwhile)
+    if os.path.exists(path):
+        return
     again = subprocess.run([str(SCRIPT), "info", "--port", path, "1"], capture_output=True,
                            text=True, env=ENV, timeout=60)
     assert again.returncode == 1 and again.stderr.startswith("error: ")
