@@ -92,7 +92,7 @@ def test_pushed_fingers_are_looked_at_before_they_can_reach_their_limit(pwm, ope
         clock.advance(0.001)
     g._push(side, 0.0)
     horn = arm.bus.read(6, "present_position", si=True)
-    due = g._guard_due(horn)
+    due = g._guard(horn)          # still short of the limit: it keeps pushing
     clock.advance(due)
     f = g.finger_position
     limit_m = hi - 2e-4 if opening else lo + 2e-4

@@ -49,6 +49,10 @@ def _cli(*args, timeout=300) -> subprocess.CompletedProcess:
 @settings(max_examples=200, derandomize=True)
 @given(st.binary(max_size=300) | st.text(max_size=300).map(str.encode))
 def test_any_bytes_are_a_notebook_or_a_reason(data):
+    _cells_or_a_reason(data)
+
+
+def _cells_or_a_reason(data: bytes) -> None:
     try:
         cells = code_cells(data)
     except NotebookInvalid as exc:
@@ -71,12 +75,7 @@ _JSON = st.recursive(st.none() | st.booleans() | st.integers() | st.text(max_siz
 def test_any_notebook_shaped_json_is_cells_or_a_reason(cells, version):
     data = json.dumps({"nbformat": version, "nbformat_minor": 0, "metadata": {},
                        "cells": cells, "worksheets": [{"cells": cells}]}).encode()
-    try:
-        found = code_cells(data)
-    except NotebookInvalid as exc:
-        assert str(exc)
-    else:
-        assert all(isinstance(c, str) for c in found)
+    _cells_or_a_reason(data)
 
 
 def test_an_older_notebook_format_is_converted():

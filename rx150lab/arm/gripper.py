@@ -151,21 +151,14 @@ class Gripper:
         """Whether an effort is on (so the Arm's waits watch the finger limits)."""
         return self._direction != 0
 
-    def _guard(self, horn_angle: float) -> None:
-        """Interbotix's timer: stop the effort once the fingers passed their travel limit."""
-        finger = self._arm.model.gripper.finger_position(horn_angle)
-        if (self._direction > 0 and finger >= self._open_at) or \
-                (self._direction < 0 and finger <= self._closed_at):
-            self._stop()
+    def _guard(self, horn_angle: float) -> float:
+        """Interbotix's timer: stop the effort once the fingers passed their travel limit.
 
-    def _guard_due(self, horn_angle: float) -> float:
-        """Servo seconds before the fingers, now at ``horn_angle``, could reach the limit they
-        are pushed toward (0 once there, inf with no effort): how long a wait may go without
-        looking at them where a wait costs nothing but each look is a packet.
-
-        In PWM mode a servo turns at most at its no-load speed times the duty cycle (a DC
-        motor's speed only falls with load), and a finger moves at most 2·horn_radius per
-        radian of horn.
+        Returns the servo seconds before the fingers, now at ``horn_angle``, could reach the
+        limit they are still pushed toward (inf with no effort): how long a wait may go without
+        looking at them where a wait costs nothing but each look is a packet. In PWM mode a
+        servo turns at most at its no-load speed times the duty cycle (a DC motor's speed only
+        falls with load), and a finger moves at most 2·horn_radius per radian of horn.
         """
         finger = self._arm.model.gripper.finger_position(horn_angle)
         if self._direction > 0:
@@ -174,9 +167,10 @@ class Gripper:
             margin = finger - self._closed_at
         else:
             return math.inf
-        speed = self._finger_speed_full * self._pwm / PWM_MAX
         if margin <= 0:
-            return 0.0
+            self._stop()
+            return math.inf
+        speed = self._finger_speed_full * self._pwm / PWM_MAX
         return margin / speed if speed > 0 else math.inf
 
     @property

@@ -110,7 +110,7 @@ class Grasping:
             if arm.table:
                 cz = cc[2] if arm._base_identity else _height(arm._base_pose, cc)
                 if cz - cr < -CONTACT_TOL_M:
-                    carried_box = box_of(_frame(pose) @ carried._grip, carried.half)
+                    carried_box = _held_box(pose, carried)
                     world_box = carried_box if arm._base_identity else transform_box(
                         carried_box, arm._base_pose.tolist())
                     if any(c[2] < -CONTACT_TOL_M for c in corners(world_box)):
@@ -118,11 +118,11 @@ class Grasping:
             body = arm.body
             if arm.base_column and math.hypot(cc[0], cc[1]) < cr + body.base_radius and \
                     cc[2] - cr < body.base_height:
-                if carried_box is None:
-                    carried_box = box_of(_frame(pose) @ carried._grip, carried.half)
+                carried_box = carried_box or _held_box(pose, carried)
                 if _box_in_column(carried_box, body):
                     return "base", part
-        lo, hi = _reach_bounds(pose, arm.body.pad_reach)
+        reach = arm.body.pad_reach
+        lo, hi = _reach_bounds(pose, reach)
         segments = None
         for b in self._blocks.values():
             if b.name in mine:
@@ -132,15 +132,13 @@ class Grasping:
             r = e * _SQRT3 + CONTACT_TOL_M
             if carried is not None and \
                     _dist2(c, cc) < (r + cr) * (r + cr):
-                if carried_box is None:
-                    carried_box = box_of(_frame(pose) @ carried._grip, carried.half)
+                carried_box = carried_box or _held_box(pose, carried)
                 if boxes_overlap(carried_box, box, CONTACT_TOL_M):
                     return f"block {b.name}", f"block {carried.name}"
             if any(c[k] < lo[k] - r or c[k] > hi[k] + r for k in range(3)):
                 continue
             if segments is None:
                 segments = pose.segments()
-                reach = arm.body.pad_reach
             # the links first; the pads only when the block is within their reach
             near = _dist2(c, pose.links[3]) < (r + reach) * (r + reach)
             for part, p0, p1 in (segments if near else segments[:3]):
@@ -319,6 +317,11 @@ def _reach_bounds(pose, pad_reach: float) -> tuple[list[float], list[float]]:
              min(*zs, fl[2] - pad_reach)],
             [max(*xs, fl[0] + pad_reach), max(*ys, fl[1] + pad_reach),
              max(*zs, fl[2] + pad_reach)])
+
+
+def _held_box(pose, block: Block) -> Box:
+    """The box of a block held in ``pose``'s gripper (base frame)."""
+    return box_of(_frame(pose) @ block._grip, block.half)
 
 
 def _carried_sphere(pose, block: Block) -> tuple[tuple[float, float, float], float]:
