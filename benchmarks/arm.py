@@ -152,7 +152,7 @@ def main() -> None:
         "simulated time, so the simulated duration grows while the wall time stops shrinking "
         "(the end state is the same: tests/test_arm_world.py holds runs at other speeds to the "
         "ManualClock's). 'max' keeps simulated time exact and is deterministic; its wall time "
-        "is the host's cost of one poll every 10-50 ms of simulated time.",
+        "is the host's cost of one poll every 10-100 ms of simulated time.",
     ])
     print()
     print(text)
