@@ -167,6 +167,61 @@ def test_accel_time_longer_than_half_the_move_is_clipped_as_the_firmware_does(ar
     assert arm.accel_time == 0.3     # the setting is kept for longer moves
 
 
+# -- where a move starts: a fresh reading is reused, a stale one never -----------------------
+
+
+def _position_reads(spy: WriteSpy) -> int:
+    """Sync Reads of Present Position (address 132) the host sent."""
+    return sum(1 for p in spy.packets if len(p) > 9 and p[7] == 0x82 and p[8] | p[9] << 8 == 132)
+
+
+def _read_then_move(arm: Arm, between=None) -> np.ndarray:
+    here = arm.get_joint_positions()
+    if between is not None:
+        between()
+    assert arm.set_joint_positions(here + 0.01, moving_time=0.2, accel_time=0.0,
+                                   blocking=False)
+    return here
+
+
+def test_a_move_right_after_reading_the_joints_starts_from_that_reading(arm):
+    arm.go_to_home_pose()
+    spy = WriteSpy(arm)
+    _read_then_move(arm)                 # a leader-follower cycle: read, then move
+    assert _position_reads(spy) == 1     # the path check started from the student's reading
+    spy.clear()
+    arm.set_joint_positions(arm.get_joint_commands() + 0.01, moving_time=0.2, blocking=False)
+    assert _position_reads(spy) == 1     # no reading of its own to use: the move reads
+
+
+@pytest.mark.parametrize("between", ["servo time passed", "another transaction",
+                                     "another arm's pause"])
+def test_a_reading_that_may_be_stale_is_read_again(arm, between):
+    arm.go_to_home_pose()
+    spy = WriteSpy(arm)
+    beside = np.eye(4)
+    beside[1, 3] = 0.45
+    other = Arm.second_on_bus(arm, base_pose=beside) if between == "another arm's pause" \
+        else None
+    spy.clear()
+    what = {"servo time passed": lambda: arm.pause(0.01),   # > FRESH_READING_S
+            "another transaction": lambda: arm.bus.read(arm.ids["waist"], "moving"),
+            "another arm's pause": lambda: other.pause(0.01)}[between]
+    _read_then_move(arm, what)
+    assert _position_reads(spy) == 2
+
+
+def test_a_move_from_a_fresh_reading_is_checked_from_where_the_arm_is():
+    """The reused reading is where the servos are: a move into the table is still refused."""
+    arm, _ = sim_arm()
+    arm.go_to_home_pose()
+    here = arm.get_joint_positions()
+    low = here.copy()
+    low[1], low[2] = 1.2, 0.4            # the gripper into the table
+    assert arm.set_joint_positions(low, moving_time=1.0, blocking=False) is False
+    assert np.allclose(arm.get_joint_positions(), here, atol=1e-3)
+
+
 # -- refusals: limits, speeds, table, base; nothing is sent ------------------------------------
 
 @pytest.mark.parametrize("call, error, words", [

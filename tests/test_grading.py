@@ -236,9 +236,23 @@ def test_resume_skips_what_is_done_and_regrades_what_changed(tmp_path):
     assert [(r["submission"], r["score"]) for r in rows] == [("a", "10"), ("b", "10")]
 
 
+def _descendants(pid: int) -> set[int]:
+    found, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            kids = Path(f"/proc/{p}/task/{p}/children").read_text().split()
+        except OSError:
+            continue
+        found |= set(map(int, kids))
+        todo += map(int, kids)
+    return found
+
+
 @linux
 @pytest.mark.slow
-def test_an_interrupted_run_loses_nothing_and_resume_finishes_it(tmp_path):
+@pytest.mark.parametrize("jobs", ["1", "2"])   # 2: in grading lanes (processes of their own)
+def test_an_interrupted_run_loses_nothing_and_resume_finishes_it(tmp_path, jobs):
     subs = tmp_path / "subs"
     subs.mkdir()
     for k in range(6):
@@ -246,14 +260,22 @@ def test_an_interrupted_run_loses_nothing_and_resume_finishes_it(tmp_path):
                   "def rot2(t):\n    return [[1, 0], [0, 1]]")
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "rx150lab.grading", "--lab", "99",
-                             "--checks", str(CHECKS), "--out", str(out), str(subs)],
+                             "--checks", str(CHECKS), "--out", str(out), str(subs),
+                             "--jobs", jobs],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not list(out.glob("*/results.json")) and time.monotonic() < deadline:
         time.sleep(0.1)
+    helpers = _descendants(proc.pid)   # fork servers, lanes, sandboxes
+    assert helpers
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err
+    deadline = time.monotonic() + 20
+    while any(Path(f"/proc/{p}").exists() for p in helpers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = [p for p in helpers if Path(f"/proc/{p}").exists()]
+    assert not left, [Path(f"/proc/{p}/cmdline").read_bytes()[:80] for p in left]
     done = {p.parent.name for p in out.glob("*/results.json")}
     assert 1 <= len(done) < 6
     for p in out.glob("*/results.json"):

@@ -14,6 +14,7 @@ import atexit
 import functools
 import math
 import sys
+import time
 import weakref
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -51,6 +52,12 @@ MANUAL_GUARD_MAX_S = 1.0
 #: reported as not finished
 TIMEOUT_MARGIN = (1.0, 0.5)
 
+#: a move starts from the Arm's own last reading of its joints when that is this recent (servo
+#: time) and nothing went over the bus since, instead of reading them again: meanwhile a joint
+#: turns at most 4.7 mrad (at π rad/s), less than the step at which the path check samples a
+#: move (``safety.PATH_STEP_RAD``). A loop that reads the follower and then moves it sends one
+#: packet fewer per cycle.
+FRESH_READING_S = 0.0015
 _MOVING_STATUS_PROFILE = 0x02   # Moving Status bit 1: the profile is still running
 
 
@@ -136,6 +143,7 @@ class Arm(Teaching):
         self.bus, self._owns_bus, self.world, self._clock = connect.open_bus(
             self, port, speed, clock, baud_rate, self.ids, self.base_pose)
         self._pause = make_pause(self._clock)
+        self._reading: tuple | None = None   # (q, servo time, bus.transactions) of the last read
         self._closed = False
         self._torque = False
         self._profile_ms: tuple[int, int] | None = None
@@ -301,6 +309,20 @@ class Arm(Teaching):
     @_servo_faults
     def get_joint_positions(self) -> np.ndarray:
         """Where the five joints are (rad, Present Position), waist .. wrist_rotate."""
+        q = self.bus.read_positions(self.joint_ids)
+        self._reading = (q.copy(), self._servo_now(), self.bus.transactions)
+        return q
+
+    def _servo_now(self) -> float:
+        return self._clock.now() if self._clock is not None else time.monotonic()
+
+    def _start_of_move(self) -> np.ndarray:
+        """Where the joints are: the last reading if it is fresh (``FRESH_READING_S``), else
+        a new one."""
+        reading = self._reading
+        if reading is not None and reading[2] == self.bus.transactions and \
+                0.0 <= self._servo_now() - reading[1] <= FRESH_READING_S:
+            return reading[0].copy()
         return self.bus.read_positions(self.joint_ids)
 
     @_servo_faults
@@ -382,7 +404,7 @@ class Arm(Teaching):
         if execute:
             self._require_torque("move")
         goal = safety.joint_goal(q, self.limits)
-        q0 = self.bus.read_positions(self.joint_ids)
+        q0 = self._start_of_move()
         safety.check_speeds(q0, goal, mt, at, self.limits)
         at = min(at, mt / 2)
         path = safety.move_path(q0, goal, mt, at, self.limits)

@@ -86,6 +86,9 @@ class Transactions:
         self._lock = threading.RLock()
         self._lost: BaseException | None = None   # why the port disappeared, until reopened
         self._closed = False
+        #: transactions begun on this bus so far: a reading is still the bus's latest while
+        #: this has not changed (the Arm's path check may start from it)
+        self.transactions = 0
 
     # -- the port's life --
 
@@ -192,6 +195,7 @@ class Transactions:
                     raise PortError(f"this ServoBus closed its port {self.port_name}: call "
                                     f"`bus.reconnect()` or make a new ServoBus")
                 self._reopen_after_loss()
+            self.transactions += 1
             try:
                 return call()
             except _PORT_FAILURES as exc:

@@ -10,6 +10,7 @@ results match the file's content hash and the suite.
 from __future__ import annotations
 
 import hashlib
+import queue
 import statistics
 import sys
 import threading
@@ -21,7 +22,8 @@ from pathlib import Path
 
 from .grade import Limits, SubmissionResult, grade_submission
 from .results import read_previous, safe_name, write_grades, write_submission
-from .runner import ForkServer
+from .lanes import Lane, error_result, lane_cpus
+from .runner import ForkServer, SandboxUnavailable
 from .suite import Suite, load_suite
 
 __all__ = ["grade_batch", "collect_submissions", "Batch", "Progress", "summary_text"]
@@ -134,6 +136,65 @@ def summary_text(batch: Batch) -> str:
     return "\n".join(lines)
 
 
+def _warn_landlock(batch: Batch, limits: Limits, stream, progress: bool) -> None:
+    if not batch.landlock and limits.landlock and progress:
+        stream.write("warning: this kernel has no Landlock, so student code can read and "
+                     "write the files you can; grade untrusted code on Gradescope or in a "
+                     "container\n")
+
+
+def _run_pool(pending, grade, jobs: int, batch: Batch, out: Path, lock, bar) -> None:
+    """``grade(name, path)`` for each pending submission, ``jobs`` at a time; each result is
+    written the moment it comes."""
+    pool = ThreadPoolExecutor(max_workers=max(1, jobs))
+    try:
+        futures = [pool.submit(grade, name, path) for name, path in pending]
+        for future in as_completed(futures):
+            result = future.result()
+            write_submission(out, result, batch.suite.lab, batch.suite.fingerprint)
+            with lock:
+                batch.results.append(result)
+                write_grades(out, batch.results)
+            bar.update(result)
+    except BaseException:  # Ctrl-C: stop now; what is written stays (--resume)
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+
+
+def _grade_in_lanes(pending, suite: Suite, checks_dir, limits: Limits, protect: list[str],
+                    jobs: int, batch: Batch, out: Path, lock, bar, stream, progress) -> None:
+    """``jobs`` grader processes (``lanes``), each pinned to a CPU while there are enough."""
+    cpus = lane_cpus(min(jobs, len(pending)))
+    lanes = [Lane(suite, checks_dir, limits, protect, cpu) for cpu in cpus]
+    free: queue.Queue = queue.Queue()
+    try:
+        for lane in lanes:
+            lane.wait_ready()
+            free.put(lane)
+        batch.startup_s = max(lane.startup_s for lane in lanes)
+        batch.landlock = min(lane.landlock for lane in lanes)
+        _warn_landlock(batch, limits, stream, progress)
+
+        def grade(name, path):
+            lane = free.get()   # a Lane, or the CPU of one that died
+            try:
+                if not isinstance(lane, Lane):   # a fresh lane in its place
+                    lane = Lane(suite, checks_dir, limits, protect, lane)
+                    lanes.append(lane)
+                    lane.wait_ready()
+                return lane.grade(name, path)
+            except SandboxUnavailable as exc:
+                return error_result(suite, name, path, str(exc))
+            finally:
+                free.put(lane if lane.alive else lane.cpu)
+
+        _run_pool(pending, grade, len(lanes), batch, out, lock, bar)
+    finally:
+        for lane in lanes:
+            lane.close()
+
+
 def grade_batch(lab: str | int, submissions: list[str | Path], out: str | Path, *,
                 jobs: int = 1, resume: bool = False, checks_dir: str | Path | None = None,
                 limits: Limits | None = None, progress: bool = True, stream=None) -> Batch:
@@ -167,33 +228,16 @@ def grade_batch(lab: str | int, submissions: list[str | Path], out: str | Path, 
         protect.append(str(Path(suite.source).resolve().parent.parent))
     lock = threading.Lock()
     try:
-        if pending:
+        if pending and jobs > 1:
+            _grade_in_lanes(pending, suite, checks_dir, limits, protect, jobs, batch, out, lock,
+                            bar, stream, progress)
+        elif pending:
             with ForkServer() as server:
                 batch.startup_s = server.startup_s
                 batch.landlock = server.landlock
-                if not server.landlock and limits.landlock and progress:
-                    stream.write("warning: this kernel has no Landlock, so student code can "
-                                 "read and write the files you can; grade untrusted code on "
-                                 "Gradescope or in a container\n")
-
-                def one(item):
-                    name, path = item
-                    return grade_submission(path, name, suite, limits, server, protect)
-
-                pool = ThreadPoolExecutor(max_workers=max(1, jobs))
-                try:
-                    futures = [pool.submit(one, item) for item in pending]
-                    for future in as_completed(futures):
-                        result = future.result()
-                        write_submission(out, result, suite.lab, suite.fingerprint)
-                        with lock:
-                            batch.results.append(result)
-                            write_grades(out, batch.results)
-                        bar.update(result)
-                except BaseException:  # Ctrl-C: stop now; what is written stays (--resume)
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    raise
-                pool.shutdown()
+                _warn_landlock(batch, limits, stream, progress)
+                _run_pool(pending, lambda name, path: grade_submission(
+                    path, name, suite, limits, server, protect), 1, batch, out, lock, bar)
     finally:
         write_grades(out, batch.results)
         batch.wall_s = time.monotonic() - t0
