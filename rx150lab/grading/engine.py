@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .grade import Limits, SubmissionResult, grade_submission
-from .results import read_previous, safe_name, write_grades, write_submission
 from .lanes import Lane, error_result, lane_cpus
+from .results import read_previous, safe_name, write_grades, write_submission
 from .runner import ForkServer, SandboxUnavailable
 from .suite import Suite, load_suite
 
