@@ -135,3 +135,10 @@ def test_a_lane_that_cannot_load_the_suite_says_why(tmp_path, checks):
     with pytest.raises(lanes.SandboxUnavailable, match="broken checks file"):
         lane.wait_ready()
     assert not lane.alive
+
+
+def test_a_lane_that_cannot_be_started_says_why(tmp_path, checks, monkeypatch):
+    suite = load_suite("98", checks)
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "no-python-here"))
+    with pytest.raises(lanes.SandboxUnavailable, match="could not be started"):
+        lanes.Lane(suite, checks, Limits(), [])

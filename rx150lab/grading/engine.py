@@ -178,16 +178,17 @@ def _grade_in_lanes(pending, suite: Suite, checks_dir, limits: Limits, protect: 
 
         def grade(name, path):
             lane = free.get()   # a Lane, or the CPU of one that died
+            cpu = lane.cpu if isinstance(lane, Lane) else lane
             try:
                 if not isinstance(lane, Lane):   # a fresh lane in its place
-                    lane = Lane(suite, checks_dir, limits, protect, lane)
+                    lane = Lane(suite, checks_dir, limits, protect, cpu)
                     lanes.append(lane)
                     lane.wait_ready()
                 return lane.grade(name, path)
             except SandboxUnavailable as exc:
                 return error_result(suite, name, path, str(exc))
             finally:
-                free.put(lane if lane.alive else lane.cpu)
+                free.put(lane if isinstance(lane, Lane) and lane.alive else cpu)
 
         _run_pool(pending, grade, len(lanes), batch, out, lock, bar)
     finally:

@@ -89,20 +89,28 @@ class Lane:
         ours, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
         self._log = tempfile.TemporaryFile()
         code = ("import sys; from rx150lab.grading.lanes import main; main(int(sys.argv[1]))")
+        self._sock = ours
+        self._channel = Channel(ours.fileno(), ours.fileno())
+        self.startup_s = 0.0
+        self.landlock = 0
         try:
             self.proc = subprocess.Popen(
                 [sys.executable, "-s", "-c", code, str(theirs.fileno())],
                 pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL,
                 stdout=subprocess.DEVNULL, stderr=self._log, start_new_session=True)
+        except OSError as exc:
+            ours.close()
+            self._log.close()
+            raise SandboxUnavailable(f"a grading process could not be started ({exc})"
+                                     ) from None
         finally:
             theirs.close()
-        self._sock = ours
-        self._channel = Channel(ours.fileno(), ours.fileno())
-        self._channel.send({"lab": suite.lab, "checks_dir": None if checks_dir is None else
-                            str(checks_dir), "limits": dataclasses.asdict(limits),
-                            "protect": list(protect), "cpu": cpu})
-        self.startup_s = 0.0
-        self.landlock = 0
+        try:
+            self._channel.send({"lab": suite.lab, "checks_dir": None if checks_dir is None
+                                else str(checks_dir), "limits": dataclasses.asdict(limits),
+                                "protect": list(protect), "cpu": cpu})
+        except OSError:
+            pass   # it died at once: wait_ready() says how
 
     def wait_ready(self) -> None:
         """Wait for the lane's hello; ``SandboxUnavailable`` if it did not start."""
