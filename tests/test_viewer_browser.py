@@ -237,10 +237,12 @@ def test_in_jupyter_a_slider_moved_by_the_browser_moves_the_arm_and_the_view(bro
         nbformat.v4.new_code_cell(
             "from rx150lab import Arm\nfrom rx150lab.viewer import Viewer, joint_sliders\n"
             "arm = Arm()\nv = Viewer(arm, follow_hz=30)\nv.show()"),
-        # a blocking move: the kernel is busy for 5 s, and the view follows all the same
+        # a blocking move: the kernel is busy for 15 s, and the view follows all the same (the
+        # cells run at once, so the page must load its view within the move: 5 s was too short
+        # for Notebook 7 on a loaded CI machine)
         nbformat.v4.new_code_cell(
             "q = arm.get_joint_positions()\nq[0] = 0.6\n"
-            "arm.set_joint_positions(q, moving_time=5.0, accel_time=1.0, blocking=True)"),
+            "arm.set_joint_positions(q, moving_time=15.0, accel_time=1.0, blocking=True)"),
         nbformat.v4.new_code_cell("joint_sliders(arm, v, moving_time=0.3, accel_time=0.1)"),
         nbformat.v4.new_code_cell("v.widget  # a second view of the same scene"),
     ]
