@@ -365,8 +365,8 @@ def main(argv=None) -> int:
                            f"{'met' if wall < target else '**missed**'} |")
         return "\n".join([
             "## Grading a class", "",
-            f"`{cmd}` — {_report.machine()}, {os.cpu_count()} cores shared with other "
-            f"engineers' work (load averages below). A Python loop of 10**7 additions took "
+            f"`{cmd}` — {_report.machine()}; the cores are shared with other engineers' "
+            f"work (load averages below). A Python loop of 10**7 additions took "
             f"{speeds[0]:.2f} s before the run and "
             f"{', '.join(f'{x:.2f}' for x in speeds[1:]) or '-'} s after each lab (the "
             f"machine's speed: other tenants' load changes it).", "",

@@ -41,6 +41,8 @@ STATUSES = {
     "invalid": "the file is not a notebook the grader can run (score 0)",
     "error": "the grader itself failed on this submission (not the student's fault): re-run",
 }
+#: a check's message when the grader itself failed before it could run
+GRADER_FAILED = "not run: the grader failed (re-run the grader)."
 #: the shared clock of a submission, in its scratch folder (rx150lab.grading.fasttime)
 CLOCK_FILE = ".rx150lab-clock"
 _SEVERITY = ["graded", "timeout", "memory", "crashed", "invalid", "error"]
@@ -349,7 +351,7 @@ def grade_submission(path: str | Path, name: str, suite: Suite, limits: Limits,
     except SandboxUnavailable as exc:
         run.flag("error", f"the grader failed: {exc}")
         for check in list(run.pending):
-            run.fail(check, "not run: the grader failed (re-run the grader).")
+            run.fail(check, GRADER_FAILED)
     finally:
         for world, _ in worlds.values():
             try:

@@ -32,7 +32,7 @@ from pathlib import Path
 from ..check import CheckResult
 from ..check.core import failure
 from .channel import Channel, ChannelError, ChannelTimeout
-from .grade import Limits, SubmissionResult
+from .grade import GRADER_FAILED, Limits, SubmissionResult
 from .runner import SandboxUnavailable
 from .suite import Suite
 
@@ -76,8 +76,7 @@ def error_result(suite: Suite, name: str, path: Path, why: str) -> SubmissionRes
         digest = ""
     return SubmissionResult(name, str(path), digest, 0.0, suite.max_score, "error",
                             f"the grader failed: {why}; grade it again (--resume)",
-                            [failure(c, "not run: the grader failed (re-run the grader).")
-                             for c in suite.checks])
+                            [failure(c, GRADER_FAILED) for c in suite.checks])
 
 
 class Lane:
