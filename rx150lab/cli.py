@@ -452,7 +452,7 @@ def parse_speed(text: str) -> float:
     >>> parse_speed("10"), parse_speed("2.5x")
     (10.0, 2.5)
     """
-    from .sim.clock import MAX_SPEED, MIN_SPEED
+    from .sim import MAX_SPEED, MIN_SPEED
 
     try:
         value = float(text.strip().lower().removesuffix("x"))

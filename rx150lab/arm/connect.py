@@ -134,7 +134,7 @@ def _port_clock(port):
 
 def _make_world(speed: float, clock, base_pose):
     """A simulated world whose first RX150 stands at ``base_pose``: (world, its bus, clock)."""
-    from ..sim.world import World
+    from ..sim import World
 
     world = World(clock=clock) if clock is not None else World(speed=speed)
     if base_pose is not None:

@@ -85,7 +85,7 @@ _BODY = []
 def arm_body():
     """The RX150's body as the simulator models it (``rx150lab.sim.body.ArmBody``), made once."""
     if not _BODY:
-        from ..sim.body import ArmBody
+        from ..sim import ArmBody
 
         _BODY.append(ArmBody(RX150))
     return _BODY[0]

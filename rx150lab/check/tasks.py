@@ -155,7 +155,7 @@ def serve_counted(bus, clock=None):
     jumps, and takes the two agreeing with its own for a bus where no reply can still come
     (``rx150lab.grading.fasttime``): counted any earlier, a reply on its way would be missed."""
     global _COUNTED_PTY
-    from ..sim.pty import PtyServer
+    from ..sim import PtyServer
 
     handled = getattr(clock, "processed", None)
     if handled is None:

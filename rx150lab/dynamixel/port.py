@@ -1,10 +1,11 @@
 """Ports the stock ``dynamixel_sdk`` can drive: the simulated bus, or a real U2D2 opened with errors
 a student can act on.
 
-``open_port("sim")`` is a ``rx150lab.sim.SimPortHandler``, a ``dynamixel_sdk.PortHandler`` whose
-wire is the simulated RX150 (``rx150lab.sim``), so ``PacketHandler``, ``GroupSyncRead`` and
-friends run unchanged, exactly the code path that drives the real arm. Any other name opens the
-real serial device.
+``open_port("sim")`` is a ``dynamixel_sdk.PortHandler`` whose wire is the simulated RX150, so
+``PacketHandler``, ``GroupSyncRead`` and friends run unchanged, exactly the code path that drives
+the real arm. This layer does not know the simulator: ``"sim"`` is a name with a registered
+opener (``openers.py``; the package registers ``rx150lab.sim.open_sim_port``). Any other name
+opens the real serial device.
 
 >>> import dynamixel_sdk as sdk
 >>> port = open_port("sim")
@@ -29,6 +30,7 @@ from .errors import (
     PortNotFound,
     PortPermissionDenied,
 )
+from .openers import port_opener
 
 __all__ = ["open_port", "reopen_port", "available_serial_ports", "SDK_BAUD_RATES"]
 
@@ -145,31 +147,10 @@ def open_port(name: str = "sim", baud_rate: int = 1_000_000, *, bus=None,
         raise ArgumentError(f"baud_rate: the DYNAMIXEL SDK cannot open a port at {baud_rate!r} "
                             f"bps; choose one of {', '.join(map(str, SDK_BAUD_RATES))} (the RX150 "
                             f"ships at 1000000)")
-    if speed is not None and name != "sim":
+    opener = port_opener(name)
+    if speed is not None and opener is None:
         raise ArgumentError(f"speed: {name!r} is a real port, and real servos move in real time; "
                             f"speed is for open_port('sim', speed=...)")
-    if name == "sim":
-        # The one arrow from the bus layer to the simulator, taken only when it is asked for.
-        from ..sim import SimPortHandler, WallClock, simulated_rx150
-
-        if speed is not None:
-            if bus is not None or clock is not None:
-                raise ArgumentError("open_port('sim', speed=...) makes a fresh simulator on a "
-                                    "faster wall clock; with bus=... or clock=... that clock "
-                                    "sets the speed (World(speed=...), WallClock(speed=...)): "
-                                    "leave speed out")
-            try:
-                clock = WallClock(speed=speed)
-            except (TypeError, ValueError) as exc:
-                error = ArgumentTypeError if isinstance(exc, TypeError) else ArgumentError
-                raise error(f"{exc}; e.g. open_port('sim', speed=10)") from None
-        if bus is None:
-            bus = simulated_rx150(clock=clock)
-        elif clock is not None and clock is not bus.clock:
-            raise ArgumentError("open_port('sim', bus=..., clock=...): the port runs on the bus's "
-                             "clock; leave clock out")
-        port = SimPortHandler(bus, pace_wire=pace_wire)
-        port.baudrate = baud_rate
-        port.openPort()
-        return port
+    if opener is not None:  # "sim": the simulated RX150, wired in by the package above this layer
+        return opener(int(baud_rate), bus=bus, pace_wire=pace_wire, clock=clock, speed=speed)
     return _open_real(name, baud_rate)

@@ -20,7 +20,8 @@ One job per module, each depending only on the ones before it:
 - ``wire``: ``SimBus``, packets in and status out, duplicate IDs garbling each other
 - ``eeprom``: an arm's EEPROM in a JSON file, validated and written atomically
 - ``rx150``: ``simulated_rx150``, the factory RX150 as the Interbotix driver leaves it
-- ``port``: ``SimPortHandler``, the bus behind a ``dynamixel_sdk.PortHandler``
+- ``port``: ``SimPortHandler``, the bus behind a ``dynamixel_sdk.PortHandler``, and
+  ``open_sim_port``, the door ``open_port("sim")`` goes through
 - ``pty``: ``serve_pty``, the bus on a pseudo-terminal (Linux, macOS)
 - ``grasp``: blocks against arms inside each physics step: contacts, grasping, letting go
 - ``world``: ``World``, the table, blocks and several arms with base poses
@@ -42,19 +43,20 @@ from importlib import import_module
 
 from ..servo_profile import Motion, plan_move, plan_velocity
 from .blocks import Block
-from .clock import MAX_SPEED, ManualClock, WallClock
+from .body import ArmBody
+from .clock import MAX_SPEED, MIN_SPEED, ManualClock, WallClock
 from .eeprom import EepromFile, EepromFileError
 from .physics import LINK_MASSES_KG, MAX_PAYLOAD_KG, SUBSTEP_S, SimArm, table_collision
-from .port import SimPortHandler
+from .port import SimPortHandler, open_sim_port
 from .rx150 import configure_eeprom, simulated_rx150
 from .servo import OVERLOAD_TIME_S, SimServo
 from .wire import Reply, SimBus, overlap_on_wire
 from .world import UnknownBlock, World, WorldError
 
 __all__ = [
-    "World", "WorldError", "UnknownBlock", "Block", "MAX_SPEED",
+    "World", "WorldError", "UnknownBlock", "Block", "ArmBody", "MAX_SPEED", "MIN_SPEED",
     "WallClock", "ManualClock",
-    "SimServo", "SimArm", "SimBus", "Reply", "SimPortHandler",
+    "SimServo", "SimArm", "SimBus", "Reply", "SimPortHandler", "open_sim_port",
     "simulated_rx150", "configure_eeprom", "EepromFile", "EepromFileError",
     "table_collision", "overlap_on_wire",
     "Motion", "plan_move", "plan_velocity",

@@ -21,11 +21,13 @@ from collections import deque
 import dynamixel_sdk as sdk
 
 from .. import arguments
-from .clock import speed_of
+from ..dynamixel.errors import ArgumentError, ArgumentTypeError
+from .clock import WallClock, speed_of
 from .registers import as_bytes
+from .rx150 import simulated_rx150
 from .wire import BITS_PER_BYTE
 
-__all__ = ["SimPortHandler"]
+__all__ = ["SimPortHandler", "open_sim_port"]
 
 
 class _Pending:
@@ -223,3 +225,35 @@ class SimPortHandler(sdk.PortHandler):
         state = "open" if self.is_open else "closed"
         paced = ", paced" if self.pace_wire else ""
         return f"<SimPortHandler {self.port_name} {state} at {self.baudrate} bps{paced}>"
+
+
+def open_sim_port(baud_rate: int = 1_000_000, *, bus=None, pace_wire: bool = False, clock=None,
+                  speed: float | None = None) -> SimPortHandler:
+    """An opened ``SimPortHandler``: what ``rx150lab.dynamixel.open_port("sim", ...)`` returns.
+
+    On ``bus`` (a ``SimBus``), or on a fresh simulated RX150 running on ``clock`` or, with
+    ``speed``, on a wall clock that many times faster than real time.
+
+    >>> open_sim_port(speed=10).bus.clock.speed
+    10.0
+    """
+    if speed is not None:
+        if bus is not None or clock is not None:
+            raise ArgumentError("open_port('sim', speed=...) makes a fresh simulator on a "
+                                "faster wall clock; with bus=... or clock=... that clock "
+                                "sets the speed (World(speed=...), WallClock(speed=...)): "
+                                "leave speed out")
+        try:
+            clock = WallClock(speed=speed)
+        except (TypeError, ValueError) as exc:
+            error = ArgumentTypeError if isinstance(exc, TypeError) else ArgumentError
+            raise error(f"{exc}; e.g. open_port('sim', speed=10)") from None
+    if bus is None:
+        bus = simulated_rx150(clock=clock)
+    elif clock is not None and clock is not bus.clock:
+        raise ArgumentError("open_port('sim', bus=..., clock=...): the port runs on the bus's "
+                            "clock; leave clock out")
+    port = SimPortHandler(bus, pace_wire=pace_wire)
+    port.baudrate = baud_rate
+    port.openPort()
+    return port
