@@ -15,9 +15,12 @@ edge): a point, a segment or another box against a box, a footprint against a fo
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from ..world_state import BlockSnapshot
 
 if TYPE_CHECKING:
     from .physics import SimArm
@@ -58,29 +61,57 @@ class Block:
     @property
     def pose(self) -> np.ndarray:
         """Where the block's centre is (4x4 in the world), now."""
-        self._world._sync()
-        return self._pose_now().copy()
+        with self._world.lock:  # (a grasp half-made in another thread is never seen)
+            self._world.sync()
+            return self.pose_now().copy()
 
     @property
     def held_by(self):
         """The arm (a ``SimArm``) whose gripper carries the block, or None."""
-        self._world._sync()
-        return self._holders[0] if self._holders else None
+        with self._world.lock:
+            self._world.sync()
+            return self._holders[0] if self._holders else None
 
-    def _pose_now(self) -> np.ndarray:
-        """The pose at the arms' present state (no clock step)."""
-        if self._holders:
-            return self._world._gripper_frame(self._holders[0]) @ self._grip
-        if self._support is not None:
-            return self._support._pose_now() @ self._on_support
-        return self._pose
+    @property
+    def holders(self) -> tuple:
+        """The arms whose fingers hold it (the first carries it), as the world stands now."""
+        return tuple(self._holders)
 
-    def _carrier(self) -> Block:
+    @property
+    def support(self) -> Block | None:
+        """The block it rests on, or None (on the table, or held)."""
+        return self._support
+
+    def carrier(self) -> Block:
         """The bottom of the stack this block rests in (itself when on the table or held)."""
         b = self
         while not b._holders and b._support is not None:
             b = b._support
         return b
+
+    def carried_by(self) -> SimArm | None:
+        """The arm whose gripper carries this block (holding it, or a block it rests on)."""
+        holders = self.carrier()._holders
+        return holders[0] if holders else None
+
+    def state(self, arm_index: Callable[[SimArm], int]) -> BlockSnapshot:
+        """The block as the world stands now (no clock step), a frozen ``BlockSnapshot``;
+        ``arm_index`` numbers the arms."""
+        holders = tuple(arm_index(a) for a in self._holders)
+        support = self._support
+        carrier = self.carried_by()
+        return BlockSnapshot(
+            self.name, self.size, self.color, self.mass_kg, self.pose_now(), holders,
+            None if holders else ("table" if support is None else support.name),
+            None if carrier is None else arm_index(carrier))
+
+    def pose_now(self) -> np.ndarray:
+        """The pose at the arms' present state (no clock step)."""
+        if self._holders:
+            return self._holders[0].gripper_frame() @ self._grip
+        if self._support is not None:
+            return self._support.pose_now() @ self._on_support
+        return self._pose
 
     def __repr__(self) -> str:
         return f"<Block {self.name!r} {self.size * 1000:g} mm {self.color}>"

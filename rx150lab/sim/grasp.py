@@ -55,20 +55,13 @@ class Grasping:
             arm._colliding = None
 
     # -- geometry ------------------------------------------------------------------------------
-    def _gripper_frame(self, arm: SimArm) -> np.ndarray:
-        """The gripper centre's frame (ee_gripper_link) in the world, as the arm is now."""
-        from ..kinematics import fk
-
-        T = fk(arm._q())
-        return T if arm._base_identity else arm._base_pose @ T
-
     def _box_in(self, arm: SimArm, block: Block) -> Box:
         """A block's box in the arm's base frame (cached while the block rests)."""
         key = (id(arm), block.name)
-        carried = bool(block._carrier()._holders)
+        carried = block.carried_by() is not None
         box = None if carried else self._boxes.get(key)
         if box is None:
-            box = box_of(block._pose_now(), block.half)
+            box = box_of(block.pose_now(), block.half)
             if not arm._base_identity:
                 box = transform_box(box, np.linalg.inv(arm._base_pose).tolist())
             if not carried:
@@ -79,7 +72,7 @@ class Grasping:
         """Names of the blocks this arm's fingers hold, and of the blocks stacked on them."""
         out = set()
         for b in self._blocks.values():
-            if any(a is arm for a in b._carrier()._holders):
+            if any(a is arm for a in b.carrier().holders):
                 out.add(b.name)
         return out
 
@@ -171,7 +164,7 @@ class Grasping:
             touch = abs(cy) + half_y
             if f_old < touch - CONTACT_TOL_M or f_new >= touch or half_y < body.finger_min:
                 continue  # not around the block, not reaching it yet, or too small to hold
-            if b._carrier()._holders:  # in another gripper (or on a block in one): it stays
+            if b.carried_by() is not None:  # in another gripper (or on a block in one): it stays
                 candidate = (b, touch, 0.0)
             elif f_new <= half_y:      # both fingers on it: it is centred and held
                 candidate = (b, half_y, cy)
@@ -206,21 +199,21 @@ class Grasping:
 
     def _push(self, arm: SimArm, block: Block, shift: float) -> None:
         """The closing finger moved a free block by ``shift`` towards the jaw's centre line."""
-        T = block._pose_now().copy()
-        T[:3, 3] -= shift * self._gripper_frame(arm)[:3, 1]
+        T = block.pose_now().copy()
+        T[:3, 3] -= shift * arm.gripper_frame()[:3, 1]
         self._place(block, T)
         self._changed()
 
     def _grasp(self, arm: SimArm, block: Block, width: float) -> None:
         self._stepping += 1
         try:
-            pose = block._pose_now()
+            pose = block.pose_now()
             if not any(a is arm for a in block._holders):
                 block._holders.append(arm)
                 self._held[id(arm)].append(block)
             block._grip_width[id(arm)] = width
             if block._holders[0] is arm:  # the first to hold it carries it (off its support)
-                block._grip = np.linalg.inv(self._gripper_frame(arm)) @ pose
+                block._grip = np.linalg.inv(arm.gripper_frame()) @ pose
                 block._support = block._on_support = None
             self._update_loads()
             self._changed()
@@ -230,12 +223,12 @@ class Grasping:
     def _let_go(self, block: Block, arm: SimArm, fall: bool) -> None:
         self._stepping += 1
         try:
-            pose = block._pose_now()
+            pose = block.pose_now()
             block._holders = [a for a in block._holders if a is not arm]
             block._grip_width.pop(id(arm), None)
             self._held[id(arm)] = [b for b in self._held[id(arm)] if b is not block]
             if block._holders:  # another arm's fingers hold it: it goes with that gripper now
-                block._grip = np.linalg.inv(self._gripper_frame(block._holders[0])) @ pose
+                block._grip = np.linalg.inv(block._holders[0].gripper_frame()) @ pose
             else:
                 block._pose, block._grip = pose, None
                 if fall:
@@ -256,7 +249,7 @@ class Grasping:
         for arm in self._arms:
             kg = 0.0
             for b in self._blocks.values():
-                carrier = b._carrier()
+                carrier = b.carrier()
                 if carrier._holders and carrier._holders[0] is arm:
                     kg += b.mass_kg
             arm._held_kg = kg
@@ -265,17 +258,17 @@ class Grasping:
         if block._support is None:
             block._pose = pose
         else:
-            block._on_support = np.linalg.inv(block._support._pose_now()) @ pose
+            block._on_support = np.linalg.inv(block._support.pose_now()) @ pose
 
     def _land(self, block: Block) -> None:
         """Drop a free block straight down onto the table or the highest block under it."""
-        pose = upright(block._pose_now())
+        pose = upright(block.pose_now())
         support, z = self._landing(pose, block.half, block)
         pose[2, 3] = z
         block._pose = pose
         block._support = support
         block._on_support = None if support is None else \
-            np.linalg.inv(support._pose_now()) @ pose
+            np.linalg.inv(support.pose_now()) @ pose
 
     def _landing(self, pose: np.ndarray, half: float, block: Block | None):
         """(support block or None, centre height) for a cube at ``pose`` dropping straight down."""
@@ -283,9 +276,10 @@ class Grasping:
         bottom = pose[2, 3] - half
         best, top = None, 0.0
         for b in self._blocks.values():
-            if b is block or b._carrier()._holders or (block is not None and _rests_on(b, block)):
+            if b is block or b.carried_by() is not None or (
+                    block is not None and _rests_on(b, block)):
                 continue
-            other = box_of(b._pose_now(), b.half)
+            other = box_of(b.pose_now(), b.half)
             b_top = other[0][2] + b.half
             if b_top <= bottom + CONTACT_TOL_M and b_top > top \
                     and footprints_overlap(box, other, CONTACT_TOL_M):
@@ -293,7 +287,7 @@ class Grasping:
         return best, top + half
 
     def _stack_order(self, blocks: list[Block]) -> list[Block]:
-        return sorted(blocks, key=lambda b: b._pose_now()[2, 3])
+        return sorted(blocks, key=lambda b: b.pose_now()[2, 3])
 
 
 

@@ -29,9 +29,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .. import arguments
-from ..kinematics import planar_points
+from ..kinematics import fk, planar_points
 from ..model import RX150, ArmModel
 from ..units import RAD_PER_TICK
+from ..world_state import ArmSnapshot, event_copy
 from .body import ArmBody
 from .clock import as_clock
 from .motion import sign
@@ -306,6 +307,12 @@ class SimArm:
         g = self.servos[-1]
         return self.body.finger_m(g._joint_angle(g._phys if phys is None else phys))
 
+    def gripper_frame(self) -> np.ndarray:
+        """The gripper centre's frame (ee_gripper_link, 4x4) in the world, as the arm stands
+        (no clock step: the world calls it inside the arm's own steps)."""
+        T = fk(self._q())
+        return T if self._base_identity else self._base_pose @ T
+
     def move_by_hand(self, q) -> None:
         """Put the arm joints at ``q`` (rad, 5 values) by hand; every servo must have torque off."""
         n = self.model.n_joints
@@ -407,6 +414,23 @@ class SimArm:
                 if depth >= j:
                     tau[j] += kg * _GRAVITY * (r - pts[pivot][0])
         return tau
+
+    def state(self, *, step: bool = True) -> ArmSnapshot:
+        """The arm now as a frozen ``ArmSnapshot``: IDs, base pose, joints, fingers, torque,
+        hardware errors and events. ``step=False`` reads it as it was last brought up to,
+        without moving its clock (a ``World`` reads all its arms at the instant it took)."""
+        if step:
+            self.update(self.clock.now())
+        names = self.model.all_servo_names
+        readings = [s.reading() for s in self.servos]
+        return ArmSnapshot(
+            model=self.model, ids=self.ids, base_pose=self._base_pose,
+            joint_positions=tuple(r[0] for r in readings[:-1]),
+            gripper_position_rad=readings[-1][0], finger_position_m=self._finger(),
+            torque={n: r[1] for n, r in zip(names, readings)},
+            hardware_error_status={n: r[2] for n, r in zip(names, readings)},
+            events=tuple(event_copy(e) for e in self._events),
+            dropped_events=self.dropped_events, time=float(self._t))
 
     # -- events ------------------------------------------------------------------------------
     @property

@@ -258,6 +258,12 @@ class SimServo(ServoMotion):
         self.step(self.clock.now())
         return self._joint_angle(self._phys)
 
+    def reading(self) -> tuple[float, bool, int]:
+        """(joint angle in rad, torque on, Hardware Error Status) as the servo was last brought
+        up to: no clock step, so that an arm reads its six servos at one instant."""
+        return (self._joint_angle(self._phys), bool(self._mem[ADDR_TORQUE]),
+                int(self._mem[ADDR_HARDWARE_ERROR]))
+
     def move_by_hand(self, rad: float) -> None:
         """Turn the joint by hand to ``rad`` (teach mode). Only with torque off, as on the real
         arm: a servo holding torque resists."""

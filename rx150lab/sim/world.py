@@ -33,10 +33,12 @@ import functools
 import math
 import numbers
 import threading
+from dataclasses import replace
 
 import numpy as np
 
 from .. import arguments
+from ..world_state import WorldSnapshot
 from .blocks import (
     Block,
     Box,
@@ -48,7 +50,6 @@ from .blocks import (
 from .clock import ManualClock, WallClock, as_clock, check_speed
 from .grasp import CONTACT_TOL_M, Grasping, _box_in_column
 from .physics import SimArm, _angles, _body
-from .registers import ADDR_HARDWARE_ERROR, ADDR_TORQUE
 from .rx150 import simulated_rx150
 from .wire import SimBus
 
@@ -117,6 +118,11 @@ class World(Grasping):
         self._boxes: dict[tuple[int, str], Box] = {}  # (id(arm), block) -> box in its base frame
         self._stepping = 0
         self.add_arm()
+
+    @property
+    def lock(self) -> threading.RLock:
+        """The world's lock: its buses hold it for each packet, its readers while they read."""
+        return self._lock
 
     # -- arms --------------------------------------------------------------------------------
     @property
@@ -217,7 +223,7 @@ class World(Grasping):
                                  f"{math.hypot(x - ox, y - oy):.3f} m apart, at least "
                                  f"{2 * r:.3f} m needed)")
         for b in self._blocks.values():
-            if self._block_in_column(box_of(b._pose_now(), b.half), pose):
+            if self._block_in_column(box_of(b.pose_now(), b.half), pose):
                 raise WorldError(f"base_pose puts the arm's base on block {b.name!r}; move or "
                                  f"remove the block first")
 
@@ -251,7 +257,7 @@ class World(Grasping):
         yaw = arguments.real_scalar(yaw, "yaw", unit="rad", errors=_ERRORS)
         if len(self._blocks) >= MAX_BLOCKS:
             raise WorldError(f"the world already holds {MAX_BLOCKS} blocks, the most it takes")
-        self._sync()
+        self.sync()
         half = size / 2
         c, s = math.cos(yaw), math.sin(yaw)
         pose = np.eye(4)
@@ -277,7 +283,7 @@ class World(Grasping):
         block = Block(self, name, size, color, pose)
         if support is not None:
             block._support = support
-            block._on_support = np.linalg.inv(support._pose_now()) @ pose
+            block._on_support = np.linalg.inv(support.pose_now()) @ pose
         self._blocks[name] = block
         self._changed()
         return block
@@ -286,21 +292,21 @@ class World(Grasping):
     def block_pose(self, name: str) -> np.ndarray:
         """The 4x4 pose of the block's centre in the world, now."""
         block = self._block(name)
-        self._sync()
-        return block._pose_now().copy()
+        self.sync()
+        return block.pose_now().copy()
 
     @_locked
     def remove_block(self, name: str) -> None:
         """Take a block out of the world (out of a gripper too: the fingers close on)."""
         block = self._block(name)
-        self._sync()
+        self.sync()
         riders = [b for b in self._blocks.values() if b._support is block]
         for arm in list(block._holders):
             self._let_go(block, arm, fall=False)
             self._resume_gripper(arm)
         del self._blocks[name]
         for b in riders:
-            b._pose = b._pose_now()
+            b._pose = b.pose_now()
             b._support = b._on_support = None
         for b in self._stack_order(riders):
             self._land(b)
@@ -322,57 +328,32 @@ class World(Grasping):
                              f"remove_block({name!r}) first")
         return name
 
-    # -- what the world is now, as plain data ------------------------------------------------
+    # -- what the world is now ---------------------------------------------------------------
     @_locked
-    def observe(self) -> dict:
-        """The world now as plain data (numbers, strings, lists, dicts): the simulator's time,
-        every block (pose, what it rests on, which arm holds it) and every arm (servo IDs, base
-        pose, joint positions, fingers, torque, hardware errors, the contacts and hardware
-        errors it has had). A grader judges from this, in its own process."""
-        self._sync()
+    def snapshot(self) -> WorldSnapshot:
+        """The world now as a frozen ``WorldSnapshot`` (``rx150lab.world_state``): the
+        simulator's time, every arm (``SimArm.state()``: servo IDs, base pose, joints, fingers,
+        torque, hardware errors, events; its index, bus and what it holds) and every block (pose,
+        what it rests on, which arms hold it), all at one instant, read under the world's lock.
+        Reading it puts no packet on any bus."""
+        self.sync()
         index = {id(a): i for i, a in enumerate(self._arms)}
-        blocks = {}
-        for name, b in self._blocks.items():
-            pose = b._pose_now()
-            holders = [index[id(a)] for a in b._holders]
-            on = None if b._holders else ("table" if b._support is None else b._support.name)
-            carried = b._carrier()._holders
-            blocks[name] = {
-                "size": b.size, "color": b.color, "mass_kg": b.mass_kg,
-                "position": pose[:3, 3].tolist(), "pose": pose.tolist(),
-                "held_by": holders[0] if holders else None, "holders": holders,
-                "resting_on": on,
-                "carried_by": index[id(carried[0])] if carried else None,
-            }
-        arms = []
-        for i, a in enumerate(self._arms):
-            events = [dict(e) for e in a._events]
-            arms.append({
-                "index": i,
-                "ids": a.ids,
-                "bus": next(k for k, bus in enumerate(self._buses()) if bus is a.bus),
-                "base_pose": a._base_pose.tolist(),
-                "joint_positions": a._q(),
-                "gripper_position_rad": a.servos[-1]._joint_angle(a.servos[-1]._phys),
-                "finger_position_m": a._finger(),
-                "torque": {n: bool(s._mem[ADDR_TORQUE])
-                           for n, s in zip(a.model.all_servo_names, a.servos)},
-                "hardware_error_status": {n: int(s._mem[ADDR_HARDWARE_ERROR])
-                                          for n, s in zip(a.model.all_servo_names, a.servos)},
-                "holding": [b.name for b in self._held[id(a)]],
-                "contacts": [e for e in events if e["kind"] == "contact"],
-                "hardware_errors": [e for e in events if e["kind"] == "hardware_error"],
-                "dropped_events": a.dropped_events,
-            })
-        contacts = [e for a in arms for e in a["contacts"]]
-        return {
-            "time": float(self.clock.now()),
-            "table_z": 0.0,
-            "blocks": blocks,
-            "arms": arms,
-            "table_contacts": sum(1 for e in contacts if e["obstacle"] == "table"),
-            "overloads": sum(1 for a in arms for e in a["hardware_errors"] if e["bit"] & 0x20),
-        }
+        buses = self._buses()
+        arms = tuple(
+            replace(a.state(step=False), index=i,
+                    bus=next(k for k, bus in enumerate(buses) if bus is a.bus),
+                    holding=tuple(b.name for b in self._held[id(a)]))
+            for i, a in enumerate(self._arms))
+        blocks = tuple(b.state(lambda arm: index[id(arm)]) for b in self._blocks.values())
+        return WorldSnapshot(float(self.clock.now()), arms, blocks)
+
+    def observe(self) -> dict:
+        """The world now as plain data (numbers, strings, lists, dicts): ``snapshot().plain()``.
+        The simulator's time, every block (pose, what it rests on, which arm holds it) and every
+        arm (servo IDs, base pose, joint positions, fingers, torque, hardware errors, the
+        contacts and hardware errors it has had). A grader judges from this, in its own
+        process."""
+        return self.snapshot().plain()
 
     def _buses(self) -> list[SimBus]:
         out: list[SimBus] = []
@@ -394,7 +375,7 @@ class World(Grasping):
         any arm joint holds torque (naming the servos).
         """
         arm = self._arm_of(arm)
-        self._sync()
+        self.sync()
         torqued = [s for s in arm.servos[:-1] if s.torque_enabled]
         if torqued:
             ids = ", ".join(f"{s.servo_id} ({s.name})" for s in torqued)
@@ -451,7 +432,7 @@ class World(Grasping):
 
     # -- time ----------------------------------------------------------------------------------
     @_locked
-    def _sync(self) -> None:
+    def sync(self) -> None:
         """Bring every arm to the present (not from inside an arm's own step)."""
         if self._stepping:
             return
@@ -464,7 +445,7 @@ class World(Grasping):
     def _overlap(self, box: Box, block: Block | None) -> str | None:
         """What a box in the world would overlap: another block, an arm's part or base."""
         for b in self._blocks.values():
-            if b is not block and boxes_overlap(box, box_of(b._pose_now(), b.half),
+            if b is not block and boxes_overlap(box, box_of(b.pose_now(), b.half),
                                                 CONTACT_TOL_M):
                 return f"block {b.name!r}"
         for i, arm in enumerate(self._arms):
@@ -484,7 +465,7 @@ class World(Grasping):
         pose = body.pose(q, body.finger_m(0.0))
         inv = np.linalg.inv(base_pose).tolist()
         for b in self._blocks.values():
-            local = transform_box(box_of(b._pose_now(), b.half), inv)
+            local = transform_box(box_of(b.pose_now(), b.half), inv)
             for part, p0, p1 in pose.segments():
                 if segment_hits_box(p0, p1, local, CONTACT_TOL_M):
                     raise WorldError(f"the arm's {part} would be inside block {b.name!r}: move "

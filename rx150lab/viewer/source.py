@@ -11,12 +11,13 @@ simulator or the Arm, so either can move without breaking this):
 - an ``InterbotixManipulatorXS``: its ``bot.arm``, as above;
 - an ``Arm`` on a real port (``arm.world`` is None): read through its own API,
   ``get_joint_positions()`` and ``gripper.finger_position``, a bus transaction each;
-- a ``World`` (``.observe()``, ``.arms``, ``.blocks``): every arm and block, from one
-  ``world.observe()`` a frame: one instant of the simulator, read under the world's lock, so a
+- a ``World`` (``.snapshot()``, ``.arms``, ``.blocks``): every arm and block, from one
+  ``world.snapshot()`` a frame (``rx150lab.world_state``'s frozen dataclasses, read as they
+  are: no plain-data round trip): one instant of the simulator, read under the world's lock, so a
   block the fingers carry is drawn where the world has it, between the fingers drawn in the same
   frame (reading the world puts no packet on any bus and never moves its clock);
-- a simulated arm (``.model``, ``.base_pose``, ``.joint_positions()``, ``.finger_position_m``):
-  its world, if it has one, else the arm alone; or a simulated bus (``.arms``);
+- a simulated arm (``.state()``, an ``ArmSnapshot``): its world, if it has one, else the arm
+  alone; or a simulated bus (``.arms``);
 - a joint vector (5 angles, rad): a static arm at those angles, at the origin.
 
 >>> snap = as_source([0.0, 0.0, 0.0, 0.0, 0.0]).read()
@@ -163,32 +164,23 @@ def _arm_state_from_arm(arm) -> ArmState:
 
 
 def _world_reader(world, first: int | None = None) -> Callable[[], Snapshot]:
-    """Every arm and block of ``world`` from one ``world.observe()`` (one instant, taken under
-    the world's lock); arm ``first`` (an index in ``world.arms``) is drawn as arm 0."""
+    """Every arm and block of ``world`` from one ``world.snapshot()`` (a
+    ``rx150lab.world_state.WorldSnapshot``: one instant, taken under the world's lock); arm
+    ``first`` (an index in ``world.arms``) is drawn as arm 0."""
 
     def read() -> Snapshot:
-        obs = world.observe()
-        sims = world.arms  # (arms are only ever added: index i is the same arm as in obs)
-        order = list(range(len(obs["arms"])))
+        snap = world.snapshot()
+        order = list(range(len(snap.arms)))
         if first is not None:
             order.remove(first)
             order.insert(0, first)
         where = {w: i for i, w in enumerate(order)}
-        arms = []
-        for w in order:
-            a, model = obs["arms"][w], sims[w].model
-            arms.append(ArmState(model, _pose(a["base_pose"], f"world arm {w}'s base_pose"),
-                                 _joints(a["joint_positions"], model, f"world arm {w}'s joints"),
-                                 _clamp_finger(model, float(a["finger_position_m"]))))
-        blocks = []
-        for name, b in obs["blocks"].items():
-            size = float(b["size"])
-            if not (math.isfinite(size) and size > 0):
-                raise ValueError(f"block {name!r} has size {size!r}; a block's edge must be > 0")
-            blocks.append(BlockState(str(name), size, str(b["color"]),
-                                     _pose(b["pose"], f"block {name!r}'s pose"),
-                                     where.get(b["carried_by"])))
-        return Snapshot(tuple(arms), tuple(blocks), float(obs["time"]))
+        arms = tuple(ArmState(a.model, a.base_pose, np.array(a.joint_positions),
+                              _clamp_finger(a.model, a.finger_position_m))
+                     for a in (snap.arms[w] for w in order))
+        blocks = tuple(BlockState(b.name, b.size, b.color, b.pose, where.get(b.carried_by))
+                       for b in snap.blocks)
+        return Snapshot(arms, blocks, snap.time)
 
     return read
 
@@ -232,12 +224,10 @@ def _sim_reader(sims: list) -> Callable[[], Snapshot]:
 
     def read() -> Snapshot:
         with lock if lock is not None else contextlib.nullcontext():
-            arms = tuple(ArmState(s.model, _pose(s.base_pose, "the simulated arm's base_pose"),
-                                  _joints(s.joint_positions(), s.model,
-                                          "the simulated arm's joint_positions()"),
-                                  _clamp_finger(s.model, float(s.finger_position_m)))
-                         for s in sims)
+            states = [s.state() for s in sims]
             now = float(sims[0].clock.now())
+        arms = tuple(ArmState(st.model, st.base_pose, np.array(st.joint_positions),
+                              _clamp_finger(st.model, st.finger_position_m)) for st in states)
         return Snapshot(arms, (), now)
 
     return read
@@ -248,11 +238,11 @@ def _is_arm(obj) -> bool:
 
 
 def _is_world(obj) -> bool:
-    return all(hasattr(obj, a) for a in ("observe", "arms", "blocks"))
+    return all(hasattr(obj, a) for a in ("snapshot", "arms", "blocks"))
 
 
 def _is_sim_arm(obj) -> bool:
-    return hasattr(obj, "joint_positions") and hasattr(obj, "finger_position_m")
+    return hasattr(obj, "state") and hasattr(obj, "finger_position_m")
 
 
 def as_source(obj) -> Source:
