@@ -52,7 +52,7 @@ class Grasping:
         """Blocks moved: every arm re-checks where it stands, cached boxes are stale."""
         self._boxes.clear()
         for arm in self._arms:
-            arm._colliding = None
+            arm.note_position_jump()
 
     # -- geometry ------------------------------------------------------------------------------
     def _box_in(self, arm: SimArm, block: Block) -> Box:

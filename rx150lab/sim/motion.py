@@ -80,7 +80,8 @@ class ServoMotion:
 
     The state (set up by ``SimServo``): ``_phys`` and ``_vel`` (shaft ticks and ticks/s),
     ``_motion`` (the planned move or None), ``_blocked`` / ``_push_dir`` (held by an obstacle),
-    ``_t`` (the time it has been brought up to), and the register file ``_mem``.
+    ``_t`` (the time it has been brought up to), and the register file ``_mem``; for a servo in
+    an arm, ``_owner_step`` (the arm's step) and ``on_fault``.
     """
 
     @property
@@ -103,7 +104,8 @@ class ServoMotion:
 
     # -- time -------------------------------------------------------------------------------
     def step(self, now: float) -> None:
-        """Bring the servo (and the arm it belongs to) up to time ``now`` (seconds)."""
+        """Bring the servo up to time ``now`` (seconds). A servo of an arm is stepped by its
+        arm, all six together (``SimServo.join``): this asks the arm."""
         try:
             if now <= self._t:
                 return  # already there: every servo touched by one packet sees the same instant
@@ -111,8 +113,8 @@ class ServoMotion:
             raise TypeError(f"now must be a time in seconds, got {now!r}") from None
         if not math.isfinite(now):
             raise ValueError(f"now must be a finite time in seconds, got {now!r}")
-        if self.arm is not None:
-            self.arm.update(now)
+        if self._owner_step is not None:
+            self._owner_step(now)
         else:
             self._advance(now)
             self._load_check(self._t, now, self._external_torque_nm)
@@ -205,8 +207,8 @@ class ServoMotion:
         if self._mem[ADDR_SHUTDOWN] & bit:
             self._set("torque_enable", 0)
             self._stop()
-        if new and self.arm is not None:
-            self.arm._fault(self, bit, self._t if t is None else t)
+        if new and self.on_fault is not None:
+            self.on_fault(self, bit, self._t if t is None else t)
 
     # -- live registers ---------------------------------------------------------------------
     def _refresh(self) -> None:
@@ -285,7 +287,7 @@ class ServoMotion:
         self._push_dir = sign(m.final_v) if m.final_v else sign(m.final_p - self._phys)
 
     # -- reads: the live registers brought up to date first
-    def _read(self, address: int, length: int) -> tuple[int, bytes]:
+    def read_now(self, address: int, length: int) -> tuple[int, bytes]:
         """``read`` of a servo already brought up to the present (SimBus steps every servo that
         hears a packet at the packet's instant, then answers through these)."""
         end = address + length

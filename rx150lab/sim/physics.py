@@ -198,14 +198,13 @@ class SimArm:
         #: the World this arm stands in (None for an arm on its own), and its bus
         self.world = None
         self.bus = None
-        self._lock = None  # the bus's lock, once on a bus
         self._events: list[dict] = []
         self.dropped_events = 0
         self._t = self.clock.now()
-        for s in self.servos:
-            s.arm = self
-            s.clock = self.clock
-            s._t = self._t  # the arm keeps its servos' time from now on
+        for s in self.servos:  # the arm keeps its servos' time from now on
+            s.join(self, self.update, self._t)
+            s.on_position_jump = self.note_position_jump
+            s.on_fault = self.note_fault
         self.servos[-1].hard_stops = _gripper_stops(model)
 
     @property
@@ -448,10 +447,15 @@ class SimArm:
             self.dropped_events += 1
         self._events.append({"kind": kind, "t": t, **data})
 
-    def _fault(self, servo: SimServo, bit: int, t: float) -> None:
-        """A servo of this arm set a Hardware Error Status bit at ``t`` (called by the servo)."""
+    def note_fault(self, servo: SimServo, bit: int, t: float) -> None:
+        """A servo of this arm set a Hardware Error Status bit at ``t`` (its ``on_fault``)."""
         name = self.model.all_servo_names[self.servos.index(servo)]
         self._event("hardware_error", t, servo_id=servo.servo_id, joint=name, bit=bit)
+
+    def note_position_jump(self) -> None:
+        """A joint was put somewhere new, not moved there (by hand, a multi-turn clear, blocks
+        moved around it): whether the arm collides is checked afresh at its next step."""
+        self._colliding = None
 
     # -- time ----------------------------------------------------------------------------------
     def update(self, now: float) -> None:
@@ -464,10 +468,11 @@ class SimArm:
             raise TypeError(f"now must be a time in seconds, got {now!r}") from None
         if not math.isfinite(now):
             raise ValueError(f"now must be a finite time in seconds, got {now!r}")
-        if self._lock is None:
+        bus = self.bus
+        if bus is None:
             self._update(now)
             return
-        with self._lock:  # another thread may be stepping this arm
+        with bus.lock:  # another thread may be stepping this arm
             self._update(now)
 
     def _update(self, now: float) -> None:

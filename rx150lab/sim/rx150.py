@@ -39,16 +39,16 @@ def configure_eeprom(servo: SimServo, joint: str, model: ArmModel = RX150) -> No
                        f"{', '.join(model.all_servo_names)}")
     lo, hi = model.position_limit_ticks[joint]
     time_based = joint in model.joint_names
-    servo._set("baud_rate", next(k for k, v in BAUD_RATES.items() if v == model.baud_rate))
-    servo._set("return_delay_time", model.return_delay_time)
-    servo._set("drive_mode", (_REVERSE_BIT if model.reverse[joint] else 0)
+    servo.poke("baud_rate", next(k for k, v in BAUD_RATES.items() if v == model.baud_rate))
+    servo.poke("return_delay_time", model.return_delay_time)
+    servo.poke("drive_mode", (_REVERSE_BIT if model.reverse[joint] else 0)
                | (_TIME_BASED_BIT if time_based else 0))
-    servo._set("operating_mode", _OPERATING_MODE[model.operating_modes[joint]])
-    servo._set("min_position_limit", lo)
-    servo._set("max_position_limit", hi)
-    servo._set("velocity_limit", model.velocity_limit_register[joint])
-    servo._set("secondary_id", 255)
-    servo._power_on(servo.clock.now())
+    servo.poke("operating_mode", _OPERATING_MODE[model.operating_modes[joint]])
+    servo.poke("min_position_limit", lo)
+    servo.poke("max_position_limit", hi)
+    servo.poke("velocity_limit", model.velocity_limit_register[joint])
+    servo.poke("secondary_id", 255)
+    servo.reboot()  # RAM to the power-on defaults of the new EEPROM
 
 
 def simulated_rx150(bus: SimBus | None = None, ids: dict | None = None, clock=None,
@@ -93,8 +93,8 @@ def simulated_rx150(bus: SimBus | None = None, ids: dict | None = None, clock=No
     rest = dict(zip(model.joint_names, model.sleep.tolist(), strict=True))
     servos = {}
     for name in model.all_servo_names:
-        s = SimServo(model.servo_models[name], ids.get(name, model.servo_ids[name]), bus._time,
-                     reverse_mount=model.reverse[name], position_rad=rest.get(name, 0.0),
+        s = SimServo(model.servo_models[name], ids.get(name, model.servo_ids[name]),
+                     bus.servo_clock, reverse_mount=model.reverse[name], position_rad=rest.get(name, 0.0),
                      name=name)
         configure_eeprom(s, name, model)
         servos[name] = s
@@ -104,6 +104,6 @@ def simulated_rx150(bus: SimBus | None = None, ids: dict | None = None, clock=No
             store.create()
         for s in servos.values():
             s.on_eeprom_change = store.save
-    arm = SimArm(list(servos.values()), model, base_pose, bus._time)
+    arm = SimArm(list(servos.values()), model, base_pose, bus.servo_clock)
     bus.add_arm(arm)
     return bus

@@ -110,7 +110,10 @@ class SimServo(ServoMotion):
         self.mount_sign = -1.0 if arguments.flag(reverse_mount, "reverse_mount") else 1.0
         position_rad = arguments.real_scalar(position_rad, "position_rad", lo=-MAX_POSITION_RAD,
                                              hi=MAX_POSITION_RAD, unit="rad")
-        self.arm: SimArm | None = None
+        self._arm: SimArm | None = None
+        self._owner_step: Callable[[float], None] | None = None
+        self.on_position_jump: Callable[[], None] | None = None
+        self.on_fault: Callable[[SimServo, int, float], None] | None = None
         self._external_torque_nm = 0.0
         self._load_nm = 0.0
         self._hard_stops: tuple[float, float] | None = None
@@ -156,6 +159,32 @@ class SimServo(ServoMotion):
     def __repr__(self) -> str:
         label = f" {self.name}" if self.name else ""
         return f"<SimServo{label} ID {self.servo_id} {self.table.model_name}>"
+
+    # -- the arm it belongs to ----------------------------------------------------------------
+    @property
+    def arm(self) -> SimArm | None:
+        """The ``SimArm`` this servo is one of, or None."""
+        return self._arm
+
+    def join(self, arm: SimArm, step: Callable[[float], None], now: float) -> None:
+        """Become one of ``arm``'s servos at time ``now``: from then on ``step(now)``, the
+        arm's, brings this servo up to time (the arm steps its servos together).
+        The arm also sets ``on_position_jump`` (the shaft was put somewhere new: collisions must
+        be checked afresh) and ``on_fault`` (a Hardware Error Status bit was set)."""
+        if self._arm is not None:
+            raise ValueError(f"{self!r} already belongs to an arm")
+        self._arm, self._owner_step = arm, arguments.function(step, "step", "step(now)",
+                                                              optional=False)
+        self.clock = arm.clock
+        self._t = now
+
+    def use_clock(self, clock) -> None:
+        """Run on ``clock`` from now on: its present is the servo's boot time (a servo put on a
+        bus takes the bus's clock)."""
+        if self._arm is not None:
+            raise ValueError(f"{self!r} runs on its arm's clock")
+        self.clock = as_clock(clock)
+        self._t = self._boot = self._last_instruction = self.clock.now()
 
     # -- what the outside world does to the servo ------------------------------------------
     @property
@@ -275,8 +304,8 @@ class SimServo(ServoMotion):
                                f"Enable) before moving it by hand")
         self._phys = self._phys_of_joint(rad)
         self._vel = 0.0
-        if self.arm is not None:
-            self.arm._colliding = None
+        if self.on_position_jump is not None:
+            self.on_position_jump()
 
     # -- power, reboot, factory reset -------------------------------------------------------
     def _power_on(self, now: float) -> None:
@@ -374,7 +403,7 @@ class SimServo(ServoMotion):
         address = arguments.integer(address, "address")
         length = arguments.integer(length, "length")
         self.step(self.clock.now())
-        return self._read(address, length)
+        return self.read_now(address, length)
 
 
     def check_write(self, address: int, data: bytes) -> tuple[int, list[tuple[Register, int]]]:
@@ -388,10 +417,10 @@ class SimServo(ServoMotion):
         is written. Registers may be written several at a time; each must be written whole."""
         address, data = arguments.integer(address, "address"), as_bytes(data, "data")
         self.step(self.clock.now())
-        return self._write(address, data)
+        return self.write_now(address, data)
 
-    def _write(self, address: int, data: bytes) -> int:
-        """``write`` of a servo already brought up to the present (see ``_read``)."""
+    def write_now(self, address: int, data: bytes) -> int:
+        """``write`` of a servo already brought up to the present (see ``read_now``)."""
         error, items = self.regs.check(address, data, bool(self._mem[ADDR_TORQUE]),
                                        self._watchdog_tripped)
         if error:
@@ -470,7 +499,7 @@ class SimServo(ServoMotion):
         address, data = self._registered
         self._registered = None
         self._mem[ADDR_REGISTERED] = 0
-        return self._write(address, data)
+        return self.write_now(address, data)
 
     def clear(self, params: bytes) -> int:
         """Clear (0x01 44 58 4C 22): bring a multi-turn position back into one turn. Only at
@@ -487,14 +516,21 @@ class SimServo(ServoMotion):
         # would put the shaft back there. Hold the wrapped position instead.
         self._stop()
         self._set("goal_position", round(self._to_reg(self._phys)))
-        if self.arm is not None:
-            self.arm._colliding = None
+        if self.on_position_jump is not None:
+            self.on_position_jump()
         return 0
 
     def error_byte(self, code: int = 0) -> int:
         """ERR byte of a status packet: the error number (0-127) plus the Alert bit while a
         hardware error persists."""
-        return self._error_byte(arguments.integer(code, "code", "an error number", lo=0, hi=0x7F))
+        code = arguments.integer(code, "code", "an error number", lo=0, hi=0x7F)
+        return self.status_error_byte(code)
 
-    def _error_byte(self, code: int) -> int:
+    @property
+    def has_registered_write(self) -> bool:
+        """Whether a Reg Write waits for an Action."""
+        return self._registered is not None
+
+    def status_error_byte(self, code: int) -> int:
+        """``error_byte`` without its argument check (the bus's, for every status packet)."""
         return code | (P.ALERT if self._mem[ADDR_HARDWARE_ERROR] else 0)

@@ -108,6 +108,12 @@ class SimBus:
         #: second port and a viewer may all reach the servos at once
         self.lock = threading.RLock()
 
+    @property
+    def servo_clock(self) -> BusTime:
+        """The clock the bus's servos run on: its ``clock``, held still while a packet is handled
+        (every servo that hears a packet sees the same instant)."""
+        return self._time
+
     def add(self, servo: SimServo) -> SimServo:
         """Put a servo on the bus (it then runs on the bus's clock)."""
         if not isinstance(servo, SimServo):
@@ -115,9 +121,7 @@ class SimBus:
         if any(s is servo for s in self.servos):
             raise ValueError(f"{servo!r} is already on this bus")
         if servo.clock is not self._time and servo.arm is None:
-            servo.clock = self._time
-            servo._t = self.clock.now()
-            servo._boot = servo._last_instruction = servo._t
+            servo.use_clock(self._time)
         self.servos.append(servo)
         return servo
 
@@ -128,7 +132,7 @@ class SimBus:
         if any(a is arm for a in self.arms):
             raise ValueError(f"{arm!r} is already on this bus")
         arm.clock = self._time
-        arm.bus, arm._lock = self, self.lock
+        arm.bus = self
         for s in arm.servos:
             s.clock = self._time
             self.add(s)
@@ -211,7 +215,7 @@ class SimBus:
             targets = [s for s in listeners if s.servo_id == pid or s.secondary_id == pid]
         for s in targets:
             s.heard(now)
-        handler = _HANDLERS.get(inst)
+        handler = self._HANDLERS.get(inst)
         if handler is None:
             return self._each(targets, pid, lambda s: (INSTRUCTION, b""), 2)
         return handler(self, pid, params, targets, listeners)
@@ -241,14 +245,14 @@ class SimBus:
             answer = pid != P.BROADCAST_ID and s.servo_id == pid and s.status_return_level >= need
             code, params = fn(s)
             if answer:
-                answers.append((s, P.encode_status(pid, s._error_byte(code), params)))
+                answers.append((s, P.encode_status(pid, s.status_error_byte(code), params)))
         return [self._garble(answers)] if answers else []
 
     # -- instruction handlers ---------------------------------------------------------------
     def _ping(self, pid, params, targets, listeners) -> list[Reply]:
         def status(s: SimServo) -> bytes:
             return P.encode_ping_status(s.servo_id, s.model_number, s.table.firmware_version,
-                                        s._error_byte(0))
+                                        s.status_error_byte(0))
         if pid != P.BROADCAST_ID:
             group = [(s, status(s)) for s in targets if s.servo_id == pid]
             return [self._garble(group)] if group else []
@@ -262,7 +266,7 @@ class SimBus:
             address, length = P.parse_read(params)
         except ValueError:
             return self._each(targets, pid, lambda s: (DATA_LENGTH, b""), 1)
-        return self._each(targets, pid, lambda s: s._read(address, length), 1)
+        return self._each(targets, pid, lambda s: s.read_now(address, length), 1)
 
     def _write(self, pid, params, targets, listeners, reg: bool = False) -> list[Reply]:
         try:
@@ -271,14 +275,14 @@ class SimBus:
             return self._each(targets, pid, lambda s: (DATA_LENGTH, b""), 2)
         if reg:
             return self._each(targets, pid, lambda s: (s.reg_write(address, data), b""), 2)
-        return self._each(targets, pid, lambda s: (s._write(address, data), b""), 2)
+        return self._each(targets, pid, lambda s: (s.write_now(address, data), b""), 2)
 
     def _reg_write(self, pid, params, targets, listeners) -> list[Reply]:
         return self._write(pid, params, targets, listeners, reg=True)
 
     def _action(self, pid, params, targets, listeners) -> list[Reply]:
         if pid == P.BROADCAST_ID:
-            targets = [s for s in targets if s._registered is not None]
+            targets = [s for s in targets if s.has_registered_write]
         return self._each(targets, pid, lambda s: (s.action(), b""), 2)
 
     def _reboot(self, pid, params, targets, listeners) -> list[Reply]:
@@ -314,7 +318,7 @@ class SimBus:
         for s in listeners:
             data = data_by_id.get(s.servo_id)
             if data is not None:
-                s._write(address, data)
+                s.write_now(address, data)
         return []
 
     def _bulk_write(self, pid, params, targets, listeners) -> list[Reply]:
@@ -331,7 +335,7 @@ class SimBus:
             seen.add(servo_id)
             for s in listeners:
                 if s.servo_id == servo_id:
-                    s._write(address, data)
+                    s.write_now(address, data)
         return []
 
     def _sync_read(self, pid, params, targets, listeners, fast: bool = False) -> list[Reply]:
@@ -372,8 +376,8 @@ class SimBus:
         for servo_id, address, length in items:
             group = []
             for s in by_id.get(servo_id, ()):
-                code, data = s._read(address, length)
-                group.append((s, s._error_byte(code), data))
+                code, data = s.read_now(address, length)
+                group.append((s, s.status_error_byte(code), data))
             results.append((servo_id, length, group))
         if fast:
             return self._fast_reply(results)
@@ -411,20 +415,21 @@ class SimBus:
     def __repr__(self) -> str:
         return f"<SimBus {len(self.servos)} servos, {len(self.arms)} arms>"
 
+    #: the handler of each instruction
+    _HANDLERS = {
+        P.Instruction.PING: _ping,
+        P.Instruction.READ: _read,
+        P.Instruction.WRITE: _write,
+        P.Instruction.REG_WRITE: _reg_write,
+        P.Instruction.ACTION: _action,
+        P.Instruction.FACTORY_RESET: _factory_reset,
+        P.Instruction.REBOOT: _reboot,
+        P.Instruction.CLEAR: _clear,
+        P.Instruction.SYNC_READ: _sync_read,
+        P.Instruction.SYNC_WRITE: _sync_write,
+        P.Instruction.FAST_SYNC_READ: _fast_sync_read,
+        P.Instruction.BULK_READ: _bulk_read,
+        P.Instruction.BULK_WRITE: _bulk_write,
+        P.Instruction.FAST_BULK_READ: _fast_bulk_read,
+    }
 
-_HANDLERS = {
-    P.Instruction.PING: SimBus._ping,
-    P.Instruction.READ: SimBus._read,
-    P.Instruction.WRITE: SimBus._write,
-    P.Instruction.REG_WRITE: SimBus._reg_write,
-    P.Instruction.ACTION: SimBus._action,
-    P.Instruction.FACTORY_RESET: SimBus._factory_reset,
-    P.Instruction.REBOOT: SimBus._reboot,
-    P.Instruction.CLEAR: SimBus._clear,
-    P.Instruction.SYNC_READ: SimBus._sync_read,
-    P.Instruction.SYNC_WRITE: SimBus._sync_write,
-    P.Instruction.FAST_SYNC_READ: SimBus._fast_sync_read,
-    P.Instruction.BULK_READ: SimBus._bulk_read,
-    P.Instruction.BULK_WRITE: SimBus._bulk_write,
-    P.Instruction.FAST_BULK_READ: SimBus._fast_bulk_read,
-}

@@ -186,8 +186,6 @@ class World(Grasping):
         self._check_base_pose(pose, None)
         self._check_free(pose, _angles(_default_model().sleep, 5))
         bus.lock = self._lock  # one lock for the world: its packets and its readers take turns
-        for other in bus.arms:
-            other._lock = self._lock
         arm = simulated_rx150(bus=bus, ids=ids, base_pose=pose).arms[-1]
         arm.world = self
         self._arms.append(arm)
