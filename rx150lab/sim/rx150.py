@@ -94,8 +94,8 @@ def simulated_rx150(bus: SimBus | None = None, ids: dict | None = None, clock=No
     servos = {}
     for name in model.all_servo_names:
         s = SimServo(model.servo_models[name], ids.get(name, model.servo_ids[name]),
-                     bus.servo_clock, reverse_mount=model.reverse[name], position_rad=rest.get(name, 0.0),
-                     name=name)
+                     bus.servo_clock, reverse_mount=model.reverse[name],
+                     position_rad=rest.get(name, 0.0), name=name)
         configure_eeprom(s, name, model)
         servos[name] = s
     if eeprom_path is not None:
