@@ -4,7 +4,8 @@ onto the jaw's centre line), holding it while the gripper squeezes, letting go, 
 released block lands.
 
 ``Grasping`` is the half of ``World`` that ``SimArm`` calls from inside its physics steps
-(``_contact``, ``_jaw_stop``, ``_after_substep``); ``world.py`` is the half users call. None of
+(``block_contact``, ``jaw_stop``, ``after_arm_step``, ``has_blocks``); ``world.py`` is the half
+users call. None of
 this steps the clock: it sees the arms as they are in the step being taken.
 """
 
@@ -27,7 +28,6 @@ from .blocks import (
     upright,
 )
 from .physics import SimArm
-from .registers import ADDR_OPERATING_MODE, ADDR_TORQUE, MODE_PWM
 
 __all__ = ["Grasping", "CONTACT_TOL_M", "HOLD_TOL_M"]
 
@@ -48,6 +48,11 @@ class Grasping:
     _boxes: dict[tuple[int, str], Box]
     _stepping: int
 
+    @property
+    def has_blocks(self) -> bool:
+        """Whether the world has any block (an arm's contact checks skip them all if not)."""
+        return bool(self._blocks)
+
     def _changed(self) -> None:
         """Blocks moved: every arm re-checks where it stands, cached boxes are stale."""
         self._boxes.clear()
@@ -62,8 +67,8 @@ class Grasping:
         box = None if carried else self._boxes.get(key)
         if box is None:
             box = box_of(block.pose_now(), block.half)
-            if not arm._base_identity:
-                box = transform_box(box, np.linalg.inv(arm._base_pose).tolist())
+            if not arm.base_at_origin:
+                box = transform_box(box, np.linalg.inv(arm.base_frame).tolist())
             if not carried:
                 self._boxes[key] = box
         return box
@@ -76,7 +81,7 @@ class Grasping:
                 out.add(b.name)
         return out
 
-    def _contact(self, arm: SimArm, pose) -> tuple[str, str] | None:
+    def block_contact(self, arm: SimArm, pose) -> tuple[str, str] | None:
         """What the arm at ``pose`` (body.BodyPose, base frame) meets among the blocks, and what
         the blocks its fingers carry meet (table, base, other blocks)."""
         if not self._blocks:
@@ -101,11 +106,11 @@ class Grasping:
             cc, cr = _carried_sphere(pose, carried)
             part = f"block {carried.name}"
             if arm.table:
-                cz = cc[2] if arm._base_identity else _height(arm._base_pose, cc)
+                cz = cc[2] if arm.base_at_origin else _height(arm.base_frame, cc)
                 if cz - cr < -CONTACT_TOL_M:
                     carried_box = _held_box(pose, carried)
-                    world_box = carried_box if arm._base_identity else transform_box(
-                        carried_box, arm._base_pose.tolist())
+                    world_box = carried_box if arm.base_at_origin else transform_box(
+                        carried_box, arm.base_frame.tolist())
                     if any(c[2] < -CONTACT_TOL_M for c in corners(world_box)):
                         return "table", part
             body = arm.body
@@ -139,16 +144,16 @@ class Grasping:
                     return f"block {b.name}", part
         return None
 
-    def _jaw_stop(self, arm: SimArm, f_old: float, f_new: float) -> float | None:
+    def jaw_stop(self, arm: SimArm, f_old: float, f_new: float) -> float | None:
         """Where closing fingers (from ``f_old`` to ``f_new``, m from the centre) stop on a block
         whose centre is in the jaw, or None. A free block off the jaw's centre line is pushed
         along by the nearer finger until both touch it. Remembers what happens to the block for
-        ``_after_substep``."""
+        ``after_arm_step``."""
         self._pending.pop(id(arm), None)
         if f_new >= f_old or not self._blocks:
             return None
         body = arm.body
-        pose = body.pose(arm._q(), f_old)
+        pose = body.pose(arm.joints_now(), f_old)
         ex, ey, ez = pose.axes
         p = pose.ee
         best = None  # (block, where the fingers stop or None, push along the gripper's y)
@@ -177,22 +182,21 @@ class Grasping:
         self._pending[id(arm)] = best
         return best[1]
 
-    def _after_substep(self, arm: SimArm, t: float) -> None:
-        """Grasps made and grips lost in the step the arm just took."""
+    def after_arm_step(self, arm: SimArm, t: float) -> None:
+        """Grasps made and grips lost in the step the arm just took (its last call in a step)."""
         pending = self._pending.pop(id(arm), None)
         grip = arm.servos[-1]
-        f = arm._finger()
+        f = arm.finger_now()
         if pending is not None and pending[0].name in self._blocks:
             block, width, shift = pending
             if shift:
                 self._push(arm, block, shift)
-            if width is not None and grip._blocked and abs(f - width) <= HOLD_TOL_M:
+            if width is not None and grip.stalled and abs(f - width) <= HOLD_TOL_M:
                 self._grasp(arm, block, width)
         held = self._held[id(arm)]
         if not held:
             return
-        squeezing = bool(grip._mem[ADDR_TORQUE]) and grip._blocked \
-            and grip._push_dir == -grip.mount_sign
+        squeezing = grip.pushing() < 0  # stalled on the block, torque on, closing
         for block in list(held):
             if not squeezing or f > block._grip_width[id(arm)] + HOLD_TOL_M:
                 self._let_go(block, arm, fall=True)
@@ -240,10 +244,7 @@ class Grasping:
 
     def _resume_gripper(self, arm: SimArm) -> None:
         """The block between the fingers is gone: a gripper still pushing closes on."""
-        g = arm.servos[-1]
-        if g._blocked and g.torque_enabled:
-            goal = "goal_pwm" if g._mem[ADDR_OPERATING_MODE] == MODE_PWM else "goal_position"
-            g._goal_changed(goal)
+        arm.servos[-1].resume()
 
     def _update_loads(self) -> None:
         for arm in self._arms:
@@ -252,7 +253,7 @@ class Grasping:
                 carrier = b.carrier()
                 if carrier._holders and carrier._holders[0] is arm:
                     kg += b.mass_kg
-            arm._held_kg = kg
+            arm.carry(kg)
 
     def _place(self, block: Block, pose: np.ndarray) -> None:
         if block._support is None:

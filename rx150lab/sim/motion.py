@@ -96,11 +96,29 @@ class ServoMotion:
     def _from_reg(self, ticks: float) -> float:
         return CENTER_TICKS + self._reg_sign * (ticks - self._homing - CENTER_TICKS)
 
-    def _joint_angle(self, phys: float) -> float:
+    def joint_angle(self, phys: float) -> float:
+        """The joint angle (rad, the arm's joint sign) of a shaft position (ticks)."""
         return self.mount_sign * (phys - CENTER_TICKS) * RAD_PER_TICK
 
-    def _phys_of_joint(self, q: float) -> float:
+    def phys_of_joint(self, q: float) -> float:
+        """The shaft position (ticks) of a joint angle (rad)."""
         return CENTER_TICKS + self.mount_sign * float(q) / RAD_PER_TICK
+
+    # -- the arm's side: an arm steps its servos together ------------------------------------
+    @property
+    def shaft_ticks(self) -> float:
+        """Where the shaft is (ticks of the shaft, a float), as last stepped."""
+        return self._phys
+
+    def move_shaft(self, ticks: float, ticks_per_s: float) -> None:
+        """Put the shaft where the arm's step found it may go (after the obstacle checks)."""
+        self._phys, self._vel = ticks, ticks_per_s
+
+    def finish_step(self, t_prev: float, t: float, load_nm: float) -> None:
+        """The arm's step from ``t_prev`` to ``t`` is done: overload bookkeeping under the
+        load (N·m, joint sign) it found, and the servo is at ``t``."""
+        self._load_check(t_prev, t, load_nm)
+        self._t = t
 
     # -- time -------------------------------------------------------------------------------
     def step(self, now: float) -> None:
@@ -120,14 +138,15 @@ class ServoMotion:
             self._load_check(self._t, now, self._external_torque_nm)
             self._t = now
 
-    def _active(self, t: float) -> bool:
+    def active(self, t: float) -> bool:
+        """Whether the servo is driving its shaft at ``t`` (so its arm steps finely)."""
         m = self._motion
         return (m is not None and not self._blocked and self._mem[ADDR_TORQUE] != 0
                 and (t < m.end or m.final_v != 0.0))
 
     def _advance(self, t: float) -> None:
         """Advance along the motion to t with no obstacle (a servo that is not in an arm)."""
-        self._phys, self._vel = self._propose(t)
+        self._phys, self._vel = self.propose(t)
 
     def _watchdog_check(self, t: float) -> None:
         wd = self._mem[ADDR_WATCHDOG]  # Bus Watchdog: -1 (0xFF) once tripped
@@ -141,7 +160,7 @@ class ServoMotion:
             self._watchdog_tripped = True
             self._set("bus_watchdog", -1)
 
-    def _propose(self, t: float) -> tuple[float, float]:
+    def propose(self, t: float) -> tuple[float, float]:
         """Where the servo would be at t (position, velocity), before the arm checks obstacles:
         the watchdog and the hard stops applied."""
         if self._mem[ADDR_WATCHDOG]:  # 0, no watchdog, is the common case
@@ -149,11 +168,11 @@ class ServoMotion:
         p, v = self._candidate(t)
         stops = self._hard_stops
         if stops is not None:
-            lo, hi = self._phys_of_joint(stops[0]), self._phys_of_joint(stops[1])
+            lo, hi = self.phys_of_joint(stops[0]), self.phys_of_joint(stops[1])
             if lo > hi:
                 lo, hi = hi, lo
             if not lo <= p <= hi:
-                self._block(sign(p - self._phys))
+                self.stall(sign(p - self._phys))
                 p, v = max(lo, min(hi, p)), 0.0
         return p, v
 
@@ -162,10 +181,30 @@ class ServoMotion:
             return self._phys, 0.0
         return self._motion.sample(t)
 
-    def _block(self, direction: float) -> None:
+    def stall(self, direction: float) -> None:
+        """An obstacle holds the shaft; the motor pushes towards ``direction`` (its sign)."""
         self._blocked = True
         self._push_dir = direction or self._push_dir
         self._vel = 0.0
+
+    @property
+    def stalled(self) -> bool:
+        """Whether an obstacle (or a hard stop) holds the shaft where it is."""
+        return self._blocked
+
+    def pushing(self) -> float:
+        """The direction (joint sign: 1.0 or -1.0) a stalled servo with torque on pushes in,
+        else 0.0 (a gripper squeezing a block pushes closed, -1)."""
+        if not (self._blocked and self._mem[ADDR_TORQUE]):
+            return 0.0
+        return sign(self._push_dir * self.mount_sign)
+
+    def resume(self) -> None:
+        """What held the shaft is gone: a stalled servo with torque on drives on towards its
+        goal (its move planned afresh from where it is)."""
+        if self._blocked and self._mem[ADDR_TORQUE]:
+            mode = self._mem[ADDR_OPERATING_MODE]
+            self._goal_changed("goal_pwm" if mode == MODE_PWM else "goal_position")
 
     def _stop(self) -> None:
         """Stop where it is (PV = PA = 0): hold the present position."""

@@ -36,7 +36,6 @@ from ..world_state import ArmSnapshot, event_copy
 from .body import ArmBody
 from .clock import as_clock
 from .motion import sign
-from .registers import ADDR_TORQUE
 from .servo import SimServo
 
 __all__ = ["SimArm", "table_collision", "LINK_MASSES_KG", "SUBSTEP_S", "MAX_PAYLOAD_KG",
@@ -185,6 +184,7 @@ class SimArm:
         if base_pose is not None:
             self._base_pose = arguments.pose_matrix(base_pose, "base_pose")
             self._base_identity = bool(np.array_equal(self._base_pose, np.eye(4)))
+        self._base_pose.flags.writeable = False
         self._collision: Callable[[np.ndarray], bool] | None = None
         self._table = True
         self._base_column = True
@@ -218,12 +218,13 @@ class SimArm:
             return
         pose = arguments.pose_matrix(pose, "base_pose")
         if self.world is not None:
-            self.world._check_base_pose(pose, self)
+            self.world.check_base_pose(pose, self)
         self.update(self.clock.now())
+        pose.flags.writeable = False
         self._base_pose, self._colliding = pose, None
         self._base_identity = bool(np.array_equal(pose, np.eye(4)))
         if self.world is not None:
-            self.world._arm_moved(self)
+            self.world.arm_moved(self)
 
     @property
     def collision(self) -> Callable[[np.ndarray], bool] | None:
@@ -288,8 +289,32 @@ class SimArm:
         self.update(self.clock.now())
         return np.array(self._q())
 
+    def joints_now(self) -> list[float]:
+        """The five arm joint angles (rad) as the arm stands: no clock step (the world reads
+        them inside the arm's own steps)."""
+        return self._q()
+
+    def finger_now(self) -> float:
+        """Each finger's distance from the gripper centre (m) as the arm stands: no clock
+        step."""
+        return self._finger()
+
+    @property
+    def base_frame(self) -> np.ndarray:
+        """``base_pose`` without a copy (read-only), for the world's geometry."""
+        return self._base_pose
+
+    @property
+    def base_at_origin(self) -> bool:
+        """Whether base_link is the world frame (the common case: no transform needed)."""
+        return self._base_identity
+
+    def carry(self, kg: float) -> None:
+        """The mass (kg) the gripper carries in a World: blocks held, and stacked on them."""
+        self._held_kg = kg
+
     def _q(self) -> list[float]:
-        return [s._joint_angle(s._phys) for s in self.servos[:-1]]
+        return [s.joint_angle(s.shaft_ticks) for s in self.servos[:-1]]
 
     @property
     def gripper_position_rad(self) -> float:
@@ -304,7 +329,7 @@ class SimArm:
 
     def _finger(self, phys: float | None = None) -> float:
         g = self.servos[-1]
-        return self.body.finger_m(g._joint_angle(g._phys if phys is None else phys))
+        return self.body.finger_m(g.joint_angle(g.shaft_ticks if phys is None else phys))
 
     def gripper_frame(self) -> np.ndarray:
         """The gripper centre's frame (ee_gripper_link, 4x4) in the world, as the arm stands
@@ -322,7 +347,7 @@ class SimArm:
         for s, angle in zip(self.servos[:-1], q.tolist(), strict=True):
             s.move_by_hand(angle)
         if self.world is not None:
-            self.world._arm_moved(self)
+            self.world.arm_moved(self)
 
     def _check_hands_free(self) -> None:
         held = [s for s in self.servos[:-1] if s.torque_enabled]
@@ -330,10 +355,12 @@ class SimArm:
             raise RuntimeError(f"{', '.join(map(repr, held))} hold torque; turn torque off "
                                f"before moving the arm by hand")
 
-    def _start_hand(self, motion: _HandMotion) -> None:
-        """Let a hand move the arm along ``motion`` from now (the World checks it first)."""
+    def start_hand(self, t, q, qd) -> None:
+        """Let a hand move the arm along samples (times ``t`` in s, joint angles ``q`` and speeds
+        ``qd``, arrays) from now on, its first sample now (``World.move_by_hand`` checks them
+        first)."""
         self.update(self.clock.now())
-        self._hand = motion
+        self._hand = _HandMotion(np.asarray(t), np.asarray(q), np.asarray(qd), self.clock.now())
 
     @property
     def hand_moving(self) -> bool:
@@ -359,7 +386,7 @@ class SimArm:
         """The common case, decided in the arm's plane: nothing but the table and the base near,
         and neither within reach."""
         return self._base_identity and self._collision is None and (
-            self.world is None or not self.world._blocks) and \
+            self.world is None or not self.world.has_blocks) and \
             self.body.clear_of_table_and_base(q, self._table, self._base_column)
 
     def _contact(self, q, finger_m: float) -> tuple[str, str] | None:
@@ -378,7 +405,7 @@ class SimArm:
             if part is not None:
                 return "base", part
         if self.world is not None:
-            hit = self.world._contact(self, pose)
+            hit = self.world.block_contact(self, pose)
             if hit is not None:
                 return hit
         if self._collision is not None and self._collision(np.asarray(q, dtype=float)):
@@ -483,7 +510,7 @@ class SimArm:
         self._updating = True
         try:
             while t < now:
-                if self._hand is not None or any(s._active(t) for s in servos):
+                if self._hand is not None or any(s.active(t) for s in servos):
                     t_next = min(now, t + max(SUBSTEP_S, (now - t) / _MAX_SUBSTEPS))
                 else:
                     t_next = now
@@ -497,49 +524,48 @@ class SimArm:
     def _substep(self, t_prev: float, t: float) -> None:
         servos, joints, grip = self.servos, self.servos[:-1], self.servos[-1]
         self._t_next = t
-        cands = [s._propose(t) for s in servos]
+        cands = [s.propose(t) for s in servos]
         hand = self._hand
         if hand is not None:
-            if any(s._mem[ADDR_TORQUE] for s in joints):
+            if any(s.torque_enabled for s in joints):
                 hand = self._hand = None  # torque came on: the servos hold, the hand lets go
             else:
                 q_h, qd_h = hand.at(t)
                 for i, s in enumerate(joints):
-                    cands[i] = (s._phys_of_joint(q_h[i]), s.mount_sign * qd_h[i] / RAD_PER_TICK)
+                    cands[i] = (s.phys_of_joint(q_h[i]), s.mount_sign * qd_h[i] / RAD_PER_TICK)
                 if t >= hand.end:
                     self._hand = None
-        moved = [abs(p - s._phys) > 1e-12 for s, (p, _) in zip(servos, cands)]
+        moved = [abs(p - s.shaft_ticks) > 1e-12 for s, (p, _) in zip(servos, cands)]
         if any(moved):
             world = self.world
             if moved[-1] and world is not None:
-                stop = world._jaw_stop(self, self._finger(), self._finger(cands[-1][0]))
+                stop = world.jaw_stop(self, self._finger(), self._finger(cands[-1][0]))
                 if stop is not None:  # on a block's faces: stalled there, squeezing it
-                    cands[-1] = (grip._phys_of_joint(self.body.horn_angle(stop)), 0.0)
-                    grip._block(-grip.mount_sign)  # closing: pushing on the block
-                    moved[-1] = abs(cands[-1][0] - grip._phys) > 1e-12
+                    cands[-1] = (grip.phys_of_joint(self.body.horn_angle(stop)), 0.0)
+                    grip.stall(-grip.mount_sign)  # closing: pushing on the block
+                    moved[-1] = abs(cands[-1][0] - grip.shaft_ticks) > 1e-12
             if any(moved):
                 self._check_contacts(cands, moved, hand)
         for s, (p, v) in zip(servos, cands):
-            s._phys, s._vel = p, v
+            s.move_shaft(p, v)
         # Gravity changes slowly next to the overload time: recompute at most every SUBSTEP_S
         # while the arm moves (a packet loop at 1 kHz would otherwise pay for it every packet).
         cache = self._gravity_cache
         payload = self._payload_kg + self._held_kg
         if cache is None or t - cache[2] >= SUBSTEP_S or cache[0][-1] != payload:
-            key = (*[s._phys for s in joints], payload)
+            key = (*[s.shaft_ticks for s in joints], payload)
             if cache is None or cache[0] != key:
-                q = [s._joint_angle(s._phys) for s in joints]
+                q = [s.joint_angle(s.shaft_ticks) for s in joints]
                 cache = self._gravity_cache = (key, self._gravity_torques(q).tolist(), t)
         for s, load_nm in zip(servos, (*cache[1], 0.0)):  # the gripper carries no arm load
-            s._load_check(t_prev, t, load_nm)
-            s._t = t
+            s.finish_step(t_prev, t, load_nm)
         if self.world is not None:
-            self.world._after_substep(self, t)
+            self.world.after_arm_step(self, t)
 
     def _check_contacts(self, cands, moved, hand) -> None:
         """Block the servos whose motion in this step leads into an obstacle (at its edge)."""
         servos = self.servos
-        old = [s._phys for s in servos]
+        old = [s.shaft_ticks for s in servos]
         if self._colliding is None:
             self._colliding = self._contact_at(old) is not None
         new = [p for p, _ in cands]
@@ -559,8 +585,8 @@ class SimArm:
         for i in pushers:
             s = servos[i]
             if hand is None or i == 5:
-                s._block(sign(cands[i][0] - s._phys))
-            cands[i] = (s._phys, 0.0)
+                s.stall(sign(cands[i][0] - s.shaft_ticks))
+            cands[i] = (s.shaft_ticks, 0.0)
         if hand is not None and any(i < 5 for i in pushers):
             self._hand = None  # the hand cannot push the arm through: it stops there
         self._event("contact", self._t_next, obstacle=hit[0], part=hit[1],
@@ -570,7 +596,7 @@ class SimArm:
 
     def _contact_at(self, phys: list[float]) -> tuple[str, str] | None:
         servos = self.servos
-        q = [s._joint_angle(p) for s, p in zip(servos[:-1], phys)]
+        q = [s.joint_angle(p) for s, p in zip(servos[:-1], phys)]
         if self._quick_clear(q):  # (before the finger distance: it is not needed then)
             return None
         return self._contact_full(q, self._finger(phys[-1]))

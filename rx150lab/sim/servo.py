@@ -125,7 +125,7 @@ class SimServo(ServoMotion):
         self._homing = 0
         self._set("id", servo_id)
         # a Python float, never a numpy scalar (numpy arithmetic is ~10x slower per step)
-        self._phys = self._phys_of_joint(position_rad)
+        self._phys = self.phys_of_joint(position_rad)
         self._vel = 0.0
         self._t = self.clock.now()
         self._power_on(self._t)
@@ -285,12 +285,12 @@ class SimServo(ServoMotion):
     def joint_position_rad(self) -> float:
         """Where the joint physically is (rad, the arm's joint sign), whatever the registers say."""
         self.step(self.clock.now())
-        return self._joint_angle(self._phys)
+        return self.joint_angle(self._phys)
 
     def reading(self) -> tuple[float, bool, int]:
         """(joint angle in rad, torque on, Hardware Error Status) as the servo was last brought
         up to: no clock step, so that an arm reads its six servos at one instant."""
-        return (self._joint_angle(self._phys), bool(self._mem[ADDR_TORQUE]),
+        return (self.joint_angle(self._phys), bool(self._mem[ADDR_TORQUE]),
                 int(self._mem[ADDR_HARDWARE_ERROR]))
 
     def move_by_hand(self, rad: float) -> None:
@@ -302,7 +302,7 @@ class SimServo(ServoMotion):
         if self.torque_enabled:
             raise RuntimeError(f"{self!r} holds torque; turn torque off (write 0 to Torque "
                                f"Enable) before moving it by hand")
-        self._phys = self._phys_of_joint(rad)
+        self._phys = self.phys_of_joint(rad)
         self._vel = 0.0
         if self.on_position_jump is not None:
             self.on_position_jump()
@@ -508,7 +508,7 @@ class SimServo(ServoMotion):
         self.step(self.clock.now())
         if params != P.CLEAR_MULTI_TURN:
             return INSTRUCTION
-        if self._active(self._t) or self._vel != 0.0:
+        if self.active(self._t) or self._vel != 0.0:
             return RESULT_FAIL
         reg = self._to_reg(self._phys)
         self._phys = self._from_reg(reg % TICKS_PER_REV)

@@ -183,7 +183,7 @@ class World(Grasping):
                              "every arm of the world shares its time")
         elif len(bus.servos) + 6 > 253:
             raise WorldError("that bus has no room for six more servos")
-        self._check_base_pose(pose, None)
+        self.check_base_pose(pose, None)
         self._check_free(pose, _angles(_default_model().sleep, 5))
         bus.lock = self._lock  # one lock for the world: its packets and its readers take turns
         arm = simulated_rx150(bus=bus, ids=ids, base_pose=pose).arms[-1]
@@ -204,8 +204,9 @@ class World(Grasping):
             raise WorldError(f"{arm!r} is not an arm of this world")
         return arm
 
-    def _check_base_pose(self, pose: np.ndarray, arm: SimArm | None) -> None:
-        """Refuse a base pose off the table's extent, under it, or on another arm's base."""
+    def check_base_pose(self, pose: np.ndarray, arm: SimArm | None) -> None:
+        """Refuse a base pose (4x4) for ``arm`` (None: a new arm) off the table's extent, under
+        it, or on another arm's base (``SimArm.base_pose`` asks before it moves)."""
         x, y, z = pose[:3, 3].tolist()
         if abs(x) > WORLD_EXTENT_M or abs(y) > WORLD_EXTENT_M or not 0 <= z <= MAX_HEIGHT_M:
             raise WorldError(f"base_pose puts base_link at ({x:g}, {y:g}, {z:g}) m: keep it "
@@ -215,7 +216,7 @@ class World(Grasping):
         for i, other in enumerate(self._arms):
             if other is arm:
                 continue
-            ox, oy, _ = other._base_pose[:3, 3].tolist()
+            ox, oy, _ = other.base_frame[:3, 3].tolist()
             if math.hypot(x - ox, y - oy) < 2 * r:
                 raise WorldError(f"base_pose puts the arm's base on arm {i}'s base (their axes "
                                  f"{math.hypot(x - ox, y - oy):.3f} m apart, at least "
@@ -386,7 +387,7 @@ class World(Grasping):
         if isinstance(q_or_trajectory, Trajectory):
             t, q, qd = self._hand_samples(q_or_trajectory, model)
             self._check_hand_limits(q, model)
-            here = np.array(arm._q())
+            here = np.array(arm.joints_now())
             far = np.abs(q[0] - here) > HAND_START_TOL_RAD
             if far.any():
                 j = int(np.argmax(far))
@@ -394,14 +395,12 @@ class World(Grasping):
                     f"the trajectory starts with {model.joint_names[j]} at {q[0][j]:.3f} rad, but "
                     f"the arm is at {here[j]:.3f} rad: a hand moves the arm from where it is; "
                     f"start the trajectory at arm.joint_positions()")
-            from .physics import _HandMotion
-
-            arm._start_hand(_HandMotion(t, q, qd, arm.clock.now()))
+            arm.start_hand(t, q, qd)
             return
         q = arguments.real_array(q_or_trajectory, "q", (model.n_joints,),
                                  f"{model.n_joints} joint angles in rad", errors=_ERRORS)
         self._check_hand_limits(q[None, :], model)
-        hit = arm._contact(q.tolist(), arm._finger())
+        hit = arm.contact(q)
         if hit is not None:
             raise WorldError(f"a hand cannot put the arm there: its {hit[1]} would be inside the "
                              f"{hit[0]}")
@@ -437,7 +436,8 @@ class World(Grasping):
         for arm in self._arms:
             arm.update(arm.clock.now())
 
-    def _arm_moved(self, arm: SimArm) -> None:
+    def arm_moved(self, arm: SimArm) -> None:
+        """An arm was put somewhere new (its base pose, by hand): cached geometry is stale."""
         self._changed()
 
     def _overlap(self, box: Box, block: Block | None) -> str | None:
@@ -447,11 +447,11 @@ class World(Grasping):
                                                 CONTACT_TOL_M):
                 return f"block {b.name!r}"
         for i, arm in enumerate(self._arms):
-            if self._block_in_column(box, arm._base_pose):
+            if self._block_in_column(box, arm.base_frame):
                 return f"arm {i}'s base"
-            local = box if arm._base_identity else transform_box(
-                box, np.linalg.inv(arm._base_pose).tolist())
-            pose = arm.body.pose(arm._q(), arm._finger())
+            local = box if arm.base_at_origin else transform_box(
+                box, np.linalg.inv(arm.base_frame).tolist())
+            pose = arm.body.pose(arm.joints_now(), arm.finger_now())
             for part, p0, p1 in pose.segments():
                 if segment_hits_box(p0, p1, local, CONTACT_TOL_M):
                     return f"arm {i}'s {part}"
