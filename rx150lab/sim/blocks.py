@@ -84,15 +84,66 @@ class Block:
 
     def carrier(self) -> Block:
         """The bottom of the stack this block rests in (itself when on the table or held)."""
-        b = self
-        while not b._holders and b._support is not None:
-            b = b._support
-        return b
+        if self._holders or self._support is None:
+            return self
+        return self._support.carrier()
+
+    @property
+    def holder(self) -> SimArm | None:
+        """The arm whose fingers carry this block itself (its first holder), or None."""
+        return self._holders[0] if self._holders else None
 
     def carried_by(self) -> SimArm | None:
         """The arm whose gripper carries this block (holding it, or a block it rests on)."""
-        holders = self.carrier()._holders
-        return holders[0] if holders else None
+        return self.carrier().holder
+
+    @property
+    def grip_offset(self) -> np.ndarray | None:
+        """Its pose relative to the carrying gripper's frame while held, else None."""
+        return self._grip
+
+    def grip_width(self, arm: SimArm) -> float:
+        """The finger distance (m) at which ``arm``'s fingers hold it."""
+        return self._grip_width[id(arm)]
+
+    # -- what the world does to it (no clock step; the world holds its lock) ------------------
+    def rest(self, pose: np.ndarray, support: Block | None = None) -> None:
+        """At rest at ``pose`` (4x4, world), on ``support`` or (None) on the table."""
+        self._pose = pose
+        self._support = support
+        self._on_support = None if support is None else np.linalg.inv(support.pose_now()) @ pose
+
+    def push_to(self, pose: np.ndarray) -> None:
+        """Pushed along to ``pose`` (world), still resting on what it rests on."""
+        if self._support is None:
+            self._pose = pose
+        else:
+            self._on_support = np.linalg.inv(self._support.pose_now()) @ pose
+
+    def grasped_by(self, arm: SimArm, width: float) -> bool:
+        """``arm``'s fingers close on it at ``width`` (m): the first arm to hold it carries it,
+        off its support. True if ``arm`` was not holding it yet."""
+        pose = self.pose_now()
+        new = not any(a is arm for a in self._holders)
+        if new:
+            self._holders.append(arm)
+        self._grip_width[id(arm)] = width
+        if self._holders[0] is arm:
+            self._grip = np.linalg.inv(arm.gripper_frame()) @ pose
+            self._support = self._on_support = None
+        return new
+
+    def released_by(self, arm: SimArm) -> bool:
+        """``arm``'s fingers let go where it is now. True if no arm holds it any more (it is
+        then free, where it was, for the world to drop); else the next holder carries it."""
+        pose = self.pose_now()
+        self._holders = [a for a in self._holders if a is not arm]
+        self._grip_width.pop(id(arm), None)
+        if self._holders:
+            self._grip = np.linalg.inv(self._holders[0].gripper_frame()) @ pose
+            return False
+        self._pose, self._grip = pose, None
+        return True
 
     def state(self, arm_index: Callable[[SimArm], int]) -> BlockSnapshot:
         """The block as the world stands now (no clock step), a frozen ``BlockSnapshot``;

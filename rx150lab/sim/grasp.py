@@ -101,7 +101,7 @@ class Grasping:
         carried = carried_box = None
         # Each exact test below is skipped when the two bounding spheres (or a sphere and the
         # arm's bounding box) are apart: most physics steps see nothing near.
-        if held and held[0]._holders[0] is arm:
+        if held and held[0].holder is arm:
             carried = held[0]
             cc, cr = _carried_sphere(pose, carried)
             part = f"block {carried.name}"
@@ -198,27 +198,21 @@ class Grasping:
             return
         squeezing = grip.pushing() < 0  # stalled on the block, torque on, closing
         for block in list(held):
-            if not squeezing or f > block._grip_width[id(arm)] + HOLD_TOL_M:
+            if not squeezing or f > block.grip_width(arm) + HOLD_TOL_M:
                 self._let_go(block, arm, fall=True)
 
     def _push(self, arm: SimArm, block: Block, shift: float) -> None:
         """The closing finger moved a free block by ``shift`` towards the jaw's centre line."""
         T = block.pose_now().copy()
         T[:3, 3] -= shift * arm.gripper_frame()[:3, 1]
-        self._place(block, T)
+        block.push_to(T)
         self._changed()
 
     def _grasp(self, arm: SimArm, block: Block, width: float) -> None:
         self._stepping += 1
         try:
-            pose = block.pose_now()
-            if not any(a is arm for a in block._holders):
-                block._holders.append(arm)
+            if block.grasped_by(arm, width):
                 self._held[id(arm)].append(block)
-            block._grip_width[id(arm)] = width
-            if block._holders[0] is arm:  # the first to hold it carries it (off its support)
-                block._grip = np.linalg.inv(arm.gripper_frame()) @ pose
-                block._support = block._on_support = None
             self._update_loads()
             self._changed()
         finally:
@@ -227,16 +221,9 @@ class Grasping:
     def _let_go(self, block: Block, arm: SimArm, fall: bool) -> None:
         self._stepping += 1
         try:
-            pose = block.pose_now()
-            block._holders = [a for a in block._holders if a is not arm]
-            block._grip_width.pop(id(arm), None)
             self._held[id(arm)] = [b for b in self._held[id(arm)] if b is not block]
-            if block._holders:  # another arm's fingers hold it: it goes with that gripper now
-                block._grip = np.linalg.inv(block._holders[0].gripper_frame()) @ pose
-            else:
-                block._pose, block._grip = pose, None
-                if fall:
-                    self._land(block)
+            if block.released_by(arm) and fall:
+                self._land(block)
             self._update_loads()
             self._changed()
         finally:
@@ -250,26 +237,16 @@ class Grasping:
         for arm in self._arms:
             kg = 0.0
             for b in self._blocks.values():
-                carrier = b.carrier()
-                if carrier._holders and carrier._holders[0] is arm:
+                if b.carried_by() is arm:
                     kg += b.mass_kg
             arm.carry(kg)
-
-    def _place(self, block: Block, pose: np.ndarray) -> None:
-        if block._support is None:
-            block._pose = pose
-        else:
-            block._on_support = np.linalg.inv(block._support.pose_now()) @ pose
 
     def _land(self, block: Block) -> None:
         """Drop a free block straight down onto the table or the highest block under it."""
         pose = upright(block.pose_now())
         support, z = self._landing(pose, block.half, block)
         pose[2, 3] = z
-        block._pose = pose
-        block._support = support
-        block._on_support = None if support is None else \
-            np.linalg.inv(support.pose_now()) @ pose
+        block.rest(pose, support)
 
     def _landing(self, pose: np.ndarray, half: float, block: Block | None):
         """(support block or None, centre height) for a cube at ``pose`` dropping straight down."""
@@ -316,13 +293,13 @@ def _reach_bounds(pose, pad_reach: float) -> tuple[list[float], list[float]]:
 
 def _held_box(pose, block: Block) -> Box:
     """The box of a block held in ``pose``'s gripper (base frame)."""
-    return box_of(_frame(pose) @ block._grip, block.half)
+    return box_of(_frame(pose) @ block.grip_offset, block.half)
 
 
 def _carried_sphere(pose, block: Block) -> tuple[tuple[float, float, float], float]:
     """Centre (base frame) and radius of a sphere around a block held in ``pose``'s gripper."""
     (ax, ay, az), p = pose.axes, pose.ee
-    gx, gy, gz = block._grip[:3, 3].tolist()
+    gx, gy, gz = block.grip_offset[:3, 3].tolist()
     return ((p[0] + ax[0] * gx + ay[0] * gy + az[0] * gz,
              p[1] + ax[1] * gx + ay[1] * gy + az[1] * gz,
              p[2] + ax[2] * gx + ay[2] * gy + az[2] * gz), block.half * _SQRT3)
@@ -340,11 +317,11 @@ def _dist2(a, b) -> float:
 
 def _rests_on(b: Block, base: Block) -> bool:
     """Whether ``b`` rests (directly or up a stack) on ``base``."""
-    s = b._support
+    s = b.support
     while s is not None:
         if s is base:
             return True
-        s = s._support
+        s = s.support
     return False
 
 

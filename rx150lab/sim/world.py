@@ -280,9 +280,7 @@ class World(Grasping):
             raise WorldError(f"block {name!r} resting at {_xyz(pose)} would overlap {hit}; put "
                              f"it elsewhere")
         block = Block(self, name, size, color, pose)
-        if support is not None:
-            block._support = support
-            block._on_support = np.linalg.inv(support.pose_now()) @ pose
+        block.rest(pose, support)
         self._blocks[name] = block
         self._changed()
         return block
@@ -299,14 +297,13 @@ class World(Grasping):
         """Take a block out of the world (out of a gripper too: the fingers close on)."""
         block = self._block(name)
         self.sync()
-        riders = [b for b in self._blocks.values() if b._support is block]
-        for arm in list(block._holders):
+        riders = [b for b in self._blocks.values() if b.support is block]
+        for arm in block.holders:
             self._let_go(block, arm, fall=False)
             self._resume_gripper(arm)
         del self._blocks[name]
         for b in riders:
-            b._pose = b.pose_now()
-            b._support = b._on_support = None
+            b.rest(b.pose_now())
         for b in self._stack_order(riders):
             self._land(b)
         self._changed()
