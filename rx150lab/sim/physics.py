@@ -83,7 +83,7 @@ def table_collision(q, base_pose: np.ndarray | None = None,
         finger_m = body.finger_max
     finger_m = arguments.real_scalar(finger_m, "finger_m", lo=body.finger_min, hi=body.finger_max,
                                      unit="m")
-    return _below_table(body.pose(q, finger_m), base_pose) is not None
+    return _below_table(body, body.pose(q, finger_m), base_pose) is not None
 
 
 def _angles(q, n: int) -> list[float]:
@@ -103,9 +103,8 @@ def _body(model: ArmModel) -> ArmBody:
     return body
 
 
-def _below_table(pose, base_pose: np.ndarray | None) -> str | None:
-    """The first part of ``pose`` below the table top, or None."""
-    body = pose._body
+def _below_table(body: ArmBody, pose, base_pose: np.ndarray | None) -> str | None:
+    """The first part of ``pose`` (a pose of ``body``) below the table top, or None."""
     return body.below_table(pose, None if base_pose is None else base_pose[2].tolist())
 
 
@@ -397,7 +396,7 @@ class SimArm:
     def _contact_full(self, q, finger_m: float) -> tuple[str, str] | None:
         pose = self.body.pose(q, finger_m)
         if self._table:
-            part = _below_table(pose, None if self._base_identity else self._base_pose)
+            part = _below_table(self.body, pose, None if self._base_identity else self._base_pose)
             if part is not None:
                 return "table", part
         if self._base_column:

@@ -113,10 +113,10 @@ def _key_string(key: tuple) -> str:
 
 
 class _Widget:
-    def __init__(self, viewer: Viewer, height: int):
+    def __init__(self, replay, height: int):
         from .widget import MeshcatWidget
 
-        self.widget = MeshcatWidget(viewer._replay, height=height)
+        self.widget = MeshcatWidget(replay, height=height)
 
     def send(self, cmds: list[dict], packed: list[bytes]) -> None:
         self.widget.send_commands([(_key_string(_key(c)), p) for c, p in zip(cmds, packed)])
@@ -129,11 +129,9 @@ class _Widget:
 
 
 class _Server:
-    def __init__(self, viewer: Viewer, timeout_s: float):
+    def __init__(self, entries: list[tuple[dict, bytes]], timeout_s: float):
         self.link = ZmqLink(timeout_s=timeout_s)
         # the server keeps its own copy of the scene for browsers that connect later
-        with viewer._lock:
-            entries = list(viewer._scene.values())
         self.send([c for c, _ in entries], [p for _, p in entries])
 
     def send(self, cmds: list[dict], packed: list[bytes]) -> None:
@@ -447,9 +445,9 @@ class Viewer:
         with self._lock:
             if self._backend is None and self.mode != "off":
                 if self.mode == "widget":
-                    self._backend = _Widget(self, self.height)
+                    self._backend = _Widget(self._replay, self.height)
                 else:
-                    self._backend = _Server(self, self.timeout_s)
+                    self._backend = _Server(list(self._scene.values()), self.timeout_s)
                 if self._status_text:
                     self._status(self._status_text)
             return self._backend
@@ -512,8 +510,7 @@ class Viewer:
             other = ref() if ref is not None else None
             _FOLLOWERS[self._source_id] = weakref.ref(self)
         if other is not None and other is not self and other.following:
-            other.stop()
-            other._status("stopped following the arm: a newer Viewer of the same arm follows it")
+            other.stop(reason="a newer Viewer of the same arm follows it")
         self._stop.clear()
         self.error = None
         self._status("")
@@ -547,13 +544,22 @@ class Viewer:
             with contextlib.suppress(Exception):
                 backend.status(text)
 
-    def stop(self, timeout_s: float = 5.0) -> None:
-        """Stop following the arm (the view keeps the last frame)."""
+    def stop(self, timeout_s: float = 5.0, *, reason: str | None = None) -> None:
+        """Stop following the arm (the view keeps the last frame); ``reason``, if given, is shown
+        on the view ("stopped following the arm: <reason>")."""
         self._stop.set()
         t = self._thread
         if t is not None and t is not threading.current_thread():
             t.join(timeout_s)
         self._thread = None
+        if reason is not None:
+            self._status(f"stopped following the arm: {reason}")
+
+    @property
+    def movable(self):
+        """The object ``joint_sliders`` moves (an Arm, or a static arm), or None for a source
+        with no API to move it (a simulated arm or world)."""
+        return self._source.movable
 
     def close(self) -> None:
         """Stop following, close the view and end its server process (safe to call twice)."""

@@ -25,7 +25,7 @@ def _target(arm_or_viewer, viewer):
 
     if isinstance(arm_or_viewer, Viewer):
         viewer = arm_or_viewer if viewer is None else viewer
-        arm = arm_or_viewer._source.movable
+        arm = arm_or_viewer.movable
         if arm is None:
             raise TypeError("this viewer shows a simulated arm or world, which has no API to "
                             "move it: pass the Arm to joint_sliders (joint_sliders(arm, viewer))")
