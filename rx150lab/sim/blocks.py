@@ -95,7 +95,15 @@ class Block:
 
     def carried_by(self) -> SimArm | None:
         """The arm whose gripper carries this block (holding it, or a block it rests on)."""
-        return self.carrier().holder
+        if self._holders:
+            return self._holders[0]
+        return None if self._support is None else self._support.carried_by()
+
+    def held_with(self, arm: SimArm) -> bool:
+        """Whether ``arm``'s fingers hold this block, or the block it rests on (up a stack)."""
+        if self._holders:
+            return any(a is arm for a in self._holders)
+        return self._support is not None and self._support.held_with(arm)
 
     @property
     def grip_offset(self) -> np.ndarray | None:

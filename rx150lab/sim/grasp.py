@@ -77,7 +77,7 @@ class Grasping:
         """Names of the blocks this arm's fingers hold, and of the blocks stacked on them."""
         out = set()
         for b in self._blocks.values():
-            if any(a is arm for a in b.carrier().holders):
+            if b.held_with(arm):
                 out.add(b.name)
         return out
 

@@ -110,13 +110,12 @@ class ServoMotion:
         """Where the shaft is (ticks of the shaft, a float), as last stepped."""
         return self._phys
 
-    def move_shaft(self, ticks: float, ticks_per_s: float) -> None:
-        """Put the shaft where the arm's step found it may go (after the obstacle checks)."""
+    def end_step(self, ticks: float, ticks_per_s: float, t_prev: float, t: float,
+                 load_nm: float) -> None:
+        """The arm's step from ``t_prev`` to ``t`` is done: the shaft is where the step found
+        it may go (after the obstacle checks), moving at ``ticks_per_s``, under the load (N·m,
+        joint sign) of the arm's pose (overload bookkeeping), and the servo is at ``t``."""
         self._phys, self._vel = ticks, ticks_per_s
-
-    def finish_step(self, t_prev: float, t: float, load_nm: float) -> None:
-        """The arm's step from ``t_prev`` to ``t`` is done: overload bookkeeping under the
-        load (N·m, joint sign) it found, and the servo is at ``t``."""
         self._load_check(t_prev, t, load_nm)
         self._t = t
 

@@ -545,19 +545,17 @@ class SimArm:
                     moved[-1] = abs(cands[-1][0] - grip.shaft_ticks) > 1e-12
             if any(moved):
                 self._check_contacts(cands, moved, hand)
-        for s, (p, v) in zip(servos, cands):
-            s.move_shaft(p, v)
         # Gravity changes slowly next to the overload time: recompute at most every SUBSTEP_S
         # while the arm moves (a packet loop at 1 kHz would otherwise pay for it every packet).
         cache = self._gravity_cache
         payload = self._payload_kg + self._held_kg
         if cache is None or t - cache[2] >= SUBSTEP_S or cache[0][-1] != payload:
-            key = (*[s.shaft_ticks for s in joints], payload)
+            key = (*[p for p, _ in cands[:-1]], payload)
             if cache is None or cache[0] != key:
-                q = [s.joint_angle(s.shaft_ticks) for s in joints]
+                q = [s.joint_angle(p) for s, (p, _) in zip(joints, cands)]
                 cache = self._gravity_cache = (key, self._gravity_torques(q).tolist(), t)
-        for s, load_nm in zip(servos, (*cache[1], 0.0)):  # the gripper carries no arm load
-            s.finish_step(t_prev, t, load_nm)
+        for s, (p, v), load_nm in zip(servos, cands, (*cache[1], 0.0)):  # (the gripper: no load)
+            s.end_step(p, v, t_prev, t, load_nm)
         if self.world is not None:
             self.world.after_arm_step(self, t)
 
