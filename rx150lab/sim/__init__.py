@@ -24,7 +24,11 @@ One job per module, each depending only on the ones before it:
   ``open_sim_port``, the door ``open_port("sim")`` goes through
 - ``pty``: ``serve_pty``, the bus on a pseudo-terminal (Linux, macOS)
 - ``grasp``: blocks against arms inside each physics step: contacts, grasping, letting go
-- ``world``: ``World``, the table, blocks and several arms with base poses
+- ``world``: ``World``, the table, blocks and several arms with base poses; ``snapshot()``
+  and ``SimArm.state()`` are frozen dataclasses of ``rx150lab.world_state``
+
+This package is the simulator's one door: the rest of rx150lab imports these names from
+``rx150lab.sim``, never a module inside it.
 
 >>> import dynamixel_sdk as sdk
 >>> clock = ManualClock()
