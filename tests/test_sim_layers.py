@@ -1,5 +1,6 @@
-"""The simulator's place in the layers: nothing below or beside it imports it, except
-``open_port("sim")``, lazily; it takes its geometry and profile rule from the shared modules."""
+"""The simulator's place in the layers: nothing below or beside it imports it (``open_port("sim")``
+reaches it through the opener the package's top registers); it takes its geometry and profile
+rule from the shared modules."""
 
 from __future__ import annotations
 

@@ -141,3 +141,36 @@ def test_the_state_types_import_without_the_simulator():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_a_servo_tells_whoever_gave_it_a_callback():
+    from rx150lab.sim import OVERLOAD_TIME_S, SimServo
+
+    clock = ManualClock()
+    servo = SimServo("XM430-W350", 1, clock)
+    faults, jumps = [], []
+    servo.on_fault = lambda s, bit, t: faults.append((s, bit, t))
+    servo.on_position_jump = lambda: jumps.append(servo.joint_position_rad)
+    servo.write(64, b"\x01")
+    servo.external_torque_nm = 2 * servo.table.stall_torque_nm   # past stall: Overload
+    clock.advance(OVERLOAD_TIME_S + 0.1)
+    assert servo.hardware_error_status == 0x20
+    assert faults == [(servo, 0x20, pytest.approx(OVERLOAD_TIME_S, abs=0.11))]
+    servo.write(64, b"\x00")
+    servo.move_by_hand(0.5)
+    assert jumps == [pytest.approx(0.5)]
+
+
+def test_an_arms_servos_are_stepped_by_the_arm_alone():
+    bus = simulated_rx150(clock=ManualClock())
+    arm = bus.arms[0]
+    elbow = arm.servo("elbow")
+    assert elbow.arm is arm and elbow.on_fault == arm.note_fault
+    with pytest.raises(ValueError, match="already belongs to an arm"):
+        elbow.join(arm, arm.update, 0.0)
+    with pytest.raises(ValueError, match="runs on its arm's clock"):
+        elbow.use_clock(ManualClock())
+    bus.clock.advance(1.0)
+    assert arm.state(step=False).time == 0.0
+    elbow.register("present_position")   # one servo read: its arm steps all six together
+    assert arm.state(step=False).time == 1.0
