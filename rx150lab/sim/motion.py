@@ -7,8 +7,9 @@ live registers it reports (Present Position / Velocity / Current or Load / PWM, 
 Status, Position Trajectory). The other half, what a write or an instruction does to the
 registers, is ``servo.py``.
 
-Positions are kept in ticks of the shaft (``_phys``, a float); ``_to_reg`` and ``_from_reg`` apply
-the reverse bit and Homing Offset to make the Present Position register.
+Positions are kept in ticks of the shaft (``shaft_ticks``, a float: others read it, never set
+it); ``_to_reg`` and ``_from_reg`` apply the reverse bit and Homing Offset to make the Present
+Position register.
 """
 
 from __future__ import annotations
@@ -78,7 +79,8 @@ def sign(x: float) -> float:
 class ServoMotion:
     """A servo on the clock: its move, what stops it, its faults and its live registers.
 
-    The state (set up by ``SimServo``): ``_phys`` and ``_vel`` (shaft ticks and ticks/s),
+    The state (set up by ``SimServo``): ``shaft_ticks`` (where the shaft is, as last stepped; an
+    arm reads it, and sets it only through ``end_step``) and ``_vel`` (shaft ticks and ticks/s),
     ``_motion`` (the planned move or None), ``_blocked`` / ``_push_dir`` (held by an obstacle),
     ``_t`` (the time it has been brought up to), and the register file ``_mem``; for a servo in
     an arm, ``_owner_step`` (the arm's step) and ``on_fault``.
@@ -105,17 +107,12 @@ class ServoMotion:
         return CENTER_TICKS + self.mount_sign * float(q) / RAD_PER_TICK
 
     # -- the arm's side: an arm steps its servos together ------------------------------------
-    @property
-    def shaft_ticks(self) -> float:
-        """Where the shaft is (ticks of the shaft, a float), as last stepped."""
-        return self._phys
-
     def end_step(self, ticks: float, ticks_per_s: float, t_prev: float, t: float,
                  load_nm: float) -> None:
         """The arm's step from ``t_prev`` to ``t`` is done: the shaft is where the step found
         it may go (after the obstacle checks), moving at ``ticks_per_s``, under the load (N·m,
         joint sign) of the arm's pose (overload bookkeeping), and the servo is at ``t``."""
-        self._phys, self._vel = ticks, ticks_per_s
+        self.shaft_ticks, self._vel = ticks, ticks_per_s
         self._load_check(t_prev, t, load_nm)
         self._t = t
 
@@ -145,7 +142,7 @@ class ServoMotion:
 
     def _advance(self, t: float) -> None:
         """Advance along the motion to t with no obstacle (a servo that is not in an arm)."""
-        self._phys, self._vel = self.propose(t)
+        self.shaft_ticks, self._vel = self.propose(t)
 
     def _watchdog_check(self, t: float) -> None:
         wd = self._mem[ADDR_WATCHDOG]  # Bus Watchdog: -1 (0xFF) once tripped
@@ -154,7 +151,7 @@ class ServoMotion:
         expiry = self._last_instruction + wd * WATCHDOG_UNIT_S
         if t > expiry:
             if self._motion is not None and not self._blocked:
-                self._phys = self._motion.sample(max(expiry, self._motion.t_start))[0]
+                self.shaft_ticks = self._motion.sample(max(expiry, self._motion.t_start))[0]
             self._stop()
             self._watchdog_tripped = True
             self._set("bus_watchdog", -1)
@@ -171,13 +168,13 @@ class ServoMotion:
             if lo > hi:
                 lo, hi = hi, lo
             if not lo <= p <= hi:
-                self.stall(sign(p - self._phys))
+                self.stall(sign(p - self.shaft_ticks))
                 p, v = max(lo, min(hi, p)), 0.0
         return p, v
 
     def _candidate(self, t: float) -> tuple[float, float]:
         if self._motion is None or self._blocked or not self._mem[ADDR_TORQUE]:
-            return self._phys, 0.0
+            return self.shaft_ticks, 0.0
         return self._motion.sample(t)
 
     def stall(self, direction: float) -> None:
@@ -260,8 +257,8 @@ class ServoMotion:
             tp, tv = m.sample(now)
             ongoing = now < m.end
         else:
-            tp, tv, ongoing = self._phys, 0.0, False
-        present = self._to_reg(self._phys)
+            tp, tv, ongoing = self.shaft_ticks, 0.0, False
+        present = self._to_reg(self.shaft_ticks)
         moving = ongoing or abs(vel_units) > self._get("moving_threshold")
         in_position = (not ongoing and not self._blocked
                        and abs(self._get("goal_position") - present) < 1.0)
@@ -304,7 +301,7 @@ class ServoMotion:
         now = self._t
         if name == "goal_position" and mode in POSITION_MODES:
             self._motion = profile._profile_move(
-                self._phys, self._vel, self._from_reg(self._get("goal_position")),
+                self.shaft_ticks, self._vel, self._from_reg(self._get("goal_position")),
                 self._get("profile_velocity"), self._get("profile_acceleration"),
                 bool(self._mem[ADDR_DRIVE_MODE] & DRIVE_TIME_BASED), self._v_cap(), RAD_PER_TICK,
                 now)
@@ -312,17 +309,17 @@ class ServoMotion:
             a = profile.velocity_based_acceleration(self._get("profile_acceleration"))
             cap = self._v_cap()
             v = self._reg_sign * self._get("goal_velocity") * _VU
-            self._motion = profile._plan_velocity(self._phys, self._vel, max(-cap, min(cap, v)),
-                                                  a / RAD_PER_TICK, now)
+            self._motion = profile._plan_velocity(self.shaft_ticks, self._vel,
+                                                  max(-cap, min(cap, v)), a / RAD_PER_TICK, now)
         elif name == "goal_pwm" and mode == MODE_PWM:
             no_load = profile._servo_speed_cap(self.table.no_load_speed_rpm, 0) / RAD_PER_TICK
             v = self._reg_sign * self._get("goal_pwm") / PWM_FULL * no_load
-            self._motion = profile._plan_velocity(self._phys, self._vel, v, math.inf, now)
+            self._motion = profile._plan_velocity(self.shaft_ticks, self._vel, v, math.inf, now)
         else:
             return
         m = self._motion
         self._blocked = False
-        self._push_dir = sign(m.final_v) if m.final_v else sign(m.final_p - self._phys)
+        self._push_dir = sign(m.final_v) if m.final_v else sign(m.final_p - self.shaft_ticks)
 
     # -- reads: the live registers brought up to date first
     def read_now(self, address: int, length: int) -> tuple[int, bytes]:
@@ -333,7 +330,7 @@ class ServoMotion:
             # the common case, Present Velocity / Position only: skip the rest
             _KINEMATIC.pack_into(self._mem, _VELOCITY_ADDRESS,
                                  _clamp32(round(self._reg_sign * self._vel / _VU)),
-                                 _clamp32(round(self._to_reg(self._phys))))
+                                 _clamp32(round(self._to_reg(self.shaft_ticks))))
         elif 0 <= address and end <= TABLE_SIZE and (
                 (address < _LIVE_END and end > _LIVE_ADDRESS) or end > INDIRECT_DATA_START):
             self._refresh()

@@ -125,7 +125,7 @@ class SimServo(ServoMotion):
         self._homing = 0
         self._set("id", servo_id)
         # a Python float, never a numpy scalar (numpy arithmetic is ~10x slower per step)
-        self._phys = self.phys_of_joint(position_rad)
+        self.shaft_ticks = self.phys_of_joint(position_rad)
         self._vel = 0.0
         self._t = self.clock.now()
         self._power_on(self._t)
@@ -279,18 +279,18 @@ class SimServo(ServoMotion):
     def present_position_rad(self) -> float:
         """The position the servo reports, as an angle: (Present Position - 2048)·π/2048."""
         self.step(self.clock.now())
-        return (self._to_reg(self._phys) - CENTER_TICKS) * RAD_PER_TICK
+        return (self._to_reg(self.shaft_ticks) - CENTER_TICKS) * RAD_PER_TICK
 
     @property
     def joint_position_rad(self) -> float:
         """Where the joint physically is (rad, the arm's joint sign), whatever the registers say."""
         self.step(self.clock.now())
-        return self.joint_angle(self._phys)
+        return self.joint_angle(self.shaft_ticks)
 
     def reading(self) -> tuple[float, bool, int]:
         """(joint angle in rad, torque on, Hardware Error Status) as the servo was last brought
         up to: no clock step, so that an arm reads its six servos at one instant."""
-        return (self.joint_angle(self._phys), bool(self._mem[ADDR_TORQUE]),
+        return (self.joint_angle(self.shaft_ticks), bool(self._mem[ADDR_TORQUE]),
                 int(self._mem[ADDR_HARDWARE_ERROR]))
 
     def move_by_hand(self, rad: float) -> None:
@@ -302,7 +302,7 @@ class SimServo(ServoMotion):
         if self.torque_enabled:
             raise RuntimeError(f"{self!r} holds torque; turn torque off (write 0 to Torque "
                                f"Enable) before moving it by hand")
-        self._phys = self.phys_of_joint(rad)
+        self.shaft_ticks = self.phys_of_joint(rad)
         self._vel = 0.0
         if self.on_position_jump is not None:
             self.on_position_jump()
@@ -323,7 +323,7 @@ class SimServo(ServoMotion):
         self._watchdog_tripped = False
         self._registered: tuple[int, bytes] | None = None
         self._mem[ADDR_REGISTERED] = 0
-        self._set("goal_position", round(self._to_reg(self._phys)))
+        self._set("goal_position", round(self._to_reg(self.shaft_ticks)))
 
     def reboot(self) -> None:
         """The Reboot instruction (or a power cycle): RAM defaults, hardware error cleared."""
@@ -471,7 +471,7 @@ class SimServo(ServoMotion):
             self._set("torque_enable", 1)
             self._stop()
             if not keep_goal:
-                self._set("goal_position", round(self._to_reg(self._phys)))
+                self._set("goal_position", round(self._to_reg(self.shaft_ticks)))
             self._last_instruction = self._t
 
     # -- instructions -----------------------------------------------------------------------
@@ -510,12 +510,12 @@ class SimServo(ServoMotion):
             return INSTRUCTION
         if self.active(self._t) or self._vel != 0.0:
             return RESULT_FAIL
-        reg = self._to_reg(self._phys)
-        self._phys = self._from_reg(reg % TICKS_PER_REV)
+        reg = self._to_reg(self.shaft_ticks)
+        self.shaft_ticks = self._from_reg(reg % TICKS_PER_REV)
         # The finished move still ends at the old multi-turn goal: drop it, or the next step
         # would put the shaft back there. Hold the wrapped position instead.
         self._stop()
-        self._set("goal_position", round(self._to_reg(self._phys)))
+        self._set("goal_position", round(self._to_reg(self.shaft_ticks)))
         if self.on_position_jump is not None:
             self.on_position_jump()
         return 0
