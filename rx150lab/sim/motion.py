@@ -113,8 +113,19 @@ class ServoMotion:
         it may go (after the obstacle checks), moving at ``ticks_per_s``, under the load (N·m,
         joint sign) of the arm's pose (overload bookkeeping), and the servo is at ``t``."""
         self.shaft_ticks, self._vel = ticks, ticks_per_s
-        self._load_check(t_prev, t, load_nm)
         self._t = t
+        # overload bookkeeping for (t_prev, t] under that load
+        self._load_nm = load_nm
+        # PWM mode sets the output whatever the load: no overload there
+        over = self._mem[ADDR_TORQUE] and self._mem[ADDR_OPERATING_MODE] != MODE_PWM and (
+            self._blocked or abs(load_nm) > self.table.stall_torque_nm)
+        if not over:
+            self._overload_since = None
+            return
+        if self._overload_since is None:
+            self._overload_since = t_prev
+        if t - self._overload_since >= OVERLOAD_TIME_S:
+            self._hardware_error(_OVERLOAD, t)
 
     # -- time -------------------------------------------------------------------------------
     def step(self, now: float) -> None:
@@ -129,20 +140,15 @@ class ServoMotion:
             raise ValueError(f"now must be a finite time in seconds, got {now!r}")
         if self._owner_step is not None:
             self._owner_step(now)
-        else:
-            self._advance(now)
-            self._load_check(self._t, now, self._external_torque_nm)
-            self._t = now
+        else:  # a servo on its own: no obstacle, the load the outside world applies
+            p, v = self.propose(now)
+            self.end_step(p, v, self._t, now, self._external_torque_nm)
 
     def active(self, t: float) -> bool:
         """Whether the servo is driving its shaft at ``t`` (so its arm steps finely)."""
         m = self._motion
         return (m is not None and not self._blocked and self._mem[ADDR_TORQUE] != 0
                 and (t < m.end or m.final_v != 0.0))
-
-    def _advance(self, t: float) -> None:
-        """Advance along the motion to t with no obstacle (a servo that is not in an arm)."""
-        self.shaft_ticks, self._vel = self.propose(t)
 
     def _watchdog_check(self, t: float) -> None:
         wd = self._mem[ADDR_WATCHDOG]  # Bus Watchdog: -1 (0xFF) once tripped
@@ -220,20 +226,6 @@ class ServoMotion:
         if self._blocked:
             return self._push_dir * self.mount_sign * self.table.stall_torque_nm
         return -load_nm
-
-    def _load_check(self, t_prev: float, t: float, load_nm: float) -> None:
-        """Overload bookkeeping for the interval (t_prev, t] with the given external load."""
-        self._load_nm = load_nm
-        # PWM mode sets the output whatever the load: no overload there
-        over = self._mem[ADDR_TORQUE] and self._mem[ADDR_OPERATING_MODE] != MODE_PWM and (
-            self._blocked or abs(load_nm) > self.table.stall_torque_nm)
-        if not over:
-            self._overload_since = None
-            return
-        if self._overload_since is None:
-            self._overload_since = t_prev
-        if t - self._overload_since >= OVERLOAD_TIME_S:
-            self._hardware_error(_OVERLOAD, t)
 
     def _hardware_error(self, bit: int, t: float | None = None) -> None:
         new = not self._mem[ADDR_HARDWARE_ERROR] & bit

@@ -286,17 +286,7 @@ class SimArm:
     def joint_positions(self) -> np.ndarray:
         """Where the five arm joints physically are (rad)."""
         self.update(self.clock.now())
-        return np.array(self._q())
-
-    def joints_now(self) -> list[float]:
-        """The five arm joint angles (rad) as the arm stands: no clock step (the world reads
-        them inside the arm's own steps)."""
-        return self._q()
-
-    def finger_now(self) -> float:
-        """Each finger's distance from the gripper centre (m) as the arm stands: no clock
-        step."""
-        return self._finger()
+        return np.array(self.joints_now())
 
     @property
     def base_frame(self) -> np.ndarray:
@@ -312,7 +302,9 @@ class SimArm:
         """The mass (kg) the gripper carries in a World: blocks held, and stacked on them."""
         self._held_kg = kg
 
-    def _q(self) -> list[float]:
+    def joints_now(self) -> list[float]:
+        """The five arm joint angles (rad) as the arm stands: no clock step (the world reads
+        them inside the arm's own steps)."""
         return [s.joint_angle(s.shaft_ticks) for s in self.servos[:-1]]
 
     @property
@@ -324,16 +316,18 @@ class SimArm:
     def finger_position_m(self) -> float:
         """Each finger's distance from the gripper centre (m, 0.015-0.037 on the RX150)."""
         self.update(self.clock.now())
-        return self._finger()
+        return self.finger_now()
 
-    def _finger(self, phys: float | None = None) -> float:
+    def finger_now(self, phys: float | None = None) -> float:
+        """Each finger's distance from the gripper centre (m) as the arm stands (no clock
+        step), or with the gripper's shaft at ``phys`` ticks."""
         g = self.servos[-1]
         return self.body.finger_m(g.joint_angle(g.shaft_ticks if phys is None else phys))
 
     def gripper_frame(self) -> np.ndarray:
         """The gripper centre's frame (ee_gripper_link, 4x4) in the world, as the arm stands
         (no clock step: the world calls it inside the arm's own steps)."""
-        T = fk(self._q())
+        T = fk(self.joints_now())
         return T if self._base_identity else self._base_pose @ T
 
     def move_by_hand(self, q) -> None:
@@ -372,14 +366,14 @@ class SimArm:
         the table, its base column, a block of its world or the ``collision`` callback."""
         q = _angles(q, self.model.n_joints)
         self.update(self.clock.now())
-        return self._contact(q, self._finger()) is not None
+        return self._contact(q, self.finger_now()) is not None
 
     def contact(self, q=None) -> tuple[str, str] | None:
         """(obstacle, part) the arm meets at ``q`` (default: where it is), e.g.
         ('table', 'left finger') or ('block red', 'forearm'); None when it is free."""
         self.update(self.clock.now())
-        q = self._q() if q is None else _angles(q, self.model.n_joints)
-        return self._contact(q, self._finger())
+        q = self.joints_now() if q is None else _angles(q, self.model.n_joints)
+        return self._contact(q, self.finger_now())
 
     def _quick_clear(self, q) -> bool:
         """The common case, decided in the arm's plane: nothing but the table and the base near,
@@ -451,7 +445,7 @@ class SimArm:
         return ArmSnapshot(
             model=self.model, ids=self.ids, base_pose=self._base_pose,
             joint_positions=tuple(r[0] for r in readings[:-1]),
-            gripper_position_rad=readings[-1][0], finger_position_m=self._finger(),
+            gripper_position_rad=readings[-1][0], finger_position_m=self.finger_now(),
             torque={n: r[1] for n, r in zip(names, readings)},
             hardware_error_status={n: r[2] for n, r in zip(names, readings)},
             events=tuple(event_copy(e) for e in self._events),
@@ -538,7 +532,7 @@ class SimArm:
         if any(moved):
             world = self.world
             if moved[-1] and world is not None:
-                stop = world.jaw_stop(self, self._finger(), self._finger(cands[-1][0]))
+                stop = world.jaw_stop(self, self.finger_now(), self.finger_now(cands[-1][0]))
                 if stop is not None:  # on a block's faces: stalled there, squeezing it
                     cands[-1] = (grip.phys_of_joint(self.body.horn_angle(stop)), 0.0)
                     grip.stall(-grip.mount_sign)  # closing: pushing on the block
@@ -596,7 +590,7 @@ class SimArm:
         q = [s.joint_angle(p) for s, p in zip(servos[:-1], phys)]
         if self._quick_clear(q):  # (before the finger distance: it is not needed then)
             return None
-        return self._contact_full(q, self._finger(phys[-1]))
+        return self._contact_full(q, self.finger_now(phys[-1]))
 
     def __repr__(self) -> str:
         ids = ", ".join(str(s.servo_id) for s in self.servos)
