@@ -43,7 +43,7 @@ import numpy as np
 __all__ = [
     "Errors", "ErrorClasses", "STANDARD", "show", "real_scalar", "positive", "duration",
     "integer", "flag", "choice", "function", "real_array", "rotation_matrix", "pose_rows",
-    "pose_matrix", "MIN_DURATION",
+    "pose_matrix", "MIN_DURATION", "MAX_JOINT_ANGLE", "bounded_angles",
 ]
 
 
@@ -351,6 +351,31 @@ infinity)
             raise errors.value(f"{where} = nan: {name} must be {what_}, numbers (inf for no "
                                f"limit), not NaN{_tail(hint)}")
     return a
+
+
+#: the largest joint angle (rad) accepted anywhere: beyond it a value is a mistake (no joint
+#: turns a million radians, and sums of such angles overflow to inf and NaN)
+MAX_JOINT_ANGLE = 1e6
+
+
+def bounded_angles(a: np.ndarray, name: str, hint: str = "", first: int = 0, *,
+                   errors: ErrorClasses = STANDARD) -> None:
+    """Raise naming the first angle of ``a`` (finite, from ``real_array``; ``name``'s entries
+    from index ``first`` on) beyond ``MAX_JOINT_ANGLE``. One check for FK, the IK's start
+    configuration and the Arm's joint vectors.
+
+    >>> bounded_angles(np.array([0.0, 3e6]), "q", "q holds joint angles in rad")
+    Traceback (most recent call last):
+    ...
+    ValueError: q[1] = 3e+06 rad: q must be joint angles within ±1e+06 rad; q holds joint \
+angles in rad
+    """
+    big = np.argwhere(np.abs(a) > MAX_JOINT_ANGLE)
+    if big.size:
+        where = tuple(int(i) for i in big[0])
+        index = ", ".join(map(str, (where[0] + first, *where[1:]) if a.ndim == 1 else where))
+        raise _pair(errors).value(f"{name}[{index}] = {a[where]:g} rad: {name} must be joint "
+                                  f"angles within ±{MAX_JOINT_ANGLE:g} rad{_tail(hint)}")
 
 
 def _rotation_error(R9) -> tuple[float, float]:

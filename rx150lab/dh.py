@@ -24,6 +24,7 @@ import numpy as np
 import sympy
 
 from . import arguments
+from .kinematics.dh_chain import dh_rows
 
 #: a DH entry: a number or a sympy expression
 Expr = float | sympy.Basic
@@ -128,27 +129,15 @@ def joint_symbols(n: int) -> tuple[sympy.Symbol, ...]:
 
 
 def _rows(table) -> list[tuple]:
-    """The table's rows as tuples of sympy entries, checked (row and entry named on error)."""
-    if table is None or isinstance(table, (str, bytes, Mapping)):
-        raise TypeError(f"a DH table is a list of rows (theta, d, a, alpha); got "
-                        f"{arguments.show(table)}")
-    try:
-        rows = [tuple(r) for r in table]
-    except TypeError:
-        raise TypeError(f"a DH table is a list of rows (theta, d, a, alpha); got "
-                        f"{arguments.show(table)}") from None
-    if not rows:
-        raise ValueError("the DH table has no rows; give one row (theta, d, a, alpha) per joint")
+    """The table's rows as tuples of sympy entries, checked (row and entry named on error): the
+    shape by ``kinematics.dh_rows`` (the one DH-table check), the entries here."""
+    rows = dh_rows(table)
     if len(rows) > MAX_ROWS:
         raise ValueError(f"the DH table has {len(rows)} rows; at most {MAX_ROWS} are accepted "
                          f"(the symbolic product grows too large to simplify)")
-    out = []
-    for i, r in enumerate(rows, 1):
-        if len(r) != 4:
-            raise ValueError(f"DH row {i} has {len(r)} entries; a row is (theta, d, a, alpha)")
-        out.append(tuple(_entry(v, f"row {i} {n}")
-                         for v, n in zip(r, ("theta", "d", "a", "alpha"), strict=True)))
-    return out
+    return [tuple(_entry(v, f"row {i} {n}")
+                  for v, n in zip(r, ("theta", "d", "a", "alpha"), strict=True))
+            for i, r in enumerate(rows, 1)]
 
 
 def _as_matrix(tool) -> sympy.Matrix:

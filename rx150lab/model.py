@@ -32,6 +32,7 @@ from . import arguments
 
 __all__ = [
     "ArmModel",
+    "check_model",
     "DHRow",
     "derived_kinematics",
     "GripperGeometry",
@@ -147,12 +148,22 @@ def _chain_lengths(urdf_joints: Sequence[UrdfJoint]) -> tuple[float, float, floa
         if tuple(float(v) for v in j[name].axis) != axis:
             raise ValueError(f"joint {name!r} turns about {j[name].axis}, not {axis}: not the "
                              f"Interbotix 5-DOF layout; use kinematics.DHChain with its DH table")
+    # the closed form reads only these offsets; any other would move a joint off the arm's plane
+    # or its axis, which the planar chain does not model
+    read = {"waist": (2,), "shoulder": (2,), "elbow": (0, 2), "wrist_angle": (0,)}
+    after = urdf_joints[list(urdf_joints).index(j["wrist_rotate"]):]
+    for u in (*(j[n] for n in read), *after):
+        if u.name != "wrist_rotate" and u.type != "fixed" and u.name not in read:
+            continue
+        off = [k for k in range(3) if k not in read.get(u.name, (0,)) and u.xyz[k] != 0]
+        if off:
+            raise ValueError(f"joint {u.name!r} has origin {u.xyz}: its {'xyz'[off[0]]} offset "
+                             f"is not that of the Interbotix 5-DOF layout (every offset along "
+                             f"the arm's plane); use kinematics.DHChain with its DH table")
     h = j["waist"].xyz[2] + j["shoulder"].xyz[2]
     ex, ez = j["elbow"].xyz[0], j["elbow"].xyz[2]
     forearm = j["wrist_angle"].xyz[0]
-    after = [u for u in urdf_joints[list(urdf_joints).index(j["wrist_rotate"]):]
-             if u.name == "wrist_rotate" or u.type == "fixed"]
-    tool = sum(u.xyz[0] for u in after)
+    tool = sum(u.xyz[0] for u in after if u.name == "wrist_rotate" or u.type == "fixed")
     # sums of the URDF's decimal offsets, rounded to 1e-12 m so 0.06566 + 0.03891 is 0.10457
     return tuple(round(float(v), 12) for v in (h, ex, ez, forearm, tool))
 
@@ -340,6 +351,20 @@ class ArmModel:
         tol = arguments.real_scalar(tol, "tol", lo=0.0)
         ok = np.all((qa >= self.lower - tol) & (qa <= self.upper + tol), axis=-1)
         return bool(ok) if qa.ndim == 1 else ok
+
+
+def check_model(model: object, name: str = "model") -> ArmModel:
+    """``model`` if it is an ``ArmModel``, else a TypeError that says what to pass.
+
+    >>> check_model("rx150")
+    Traceback (most recent call last):
+    ...
+    TypeError: model must be an rx150lab.model.ArmModel such as RX150; got 'rx150'
+    """
+    if not isinstance(model, ArmModel):
+        raise TypeError(f"{name} must be an rx150lab.model.ArmModel such as RX150; got "
+                        f"{arguments.show(model)}")
+    return model
 
 
 _URDF = (

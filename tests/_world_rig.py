@@ -13,11 +13,11 @@ import time
 
 import numpy as np
 
+from rx150lab.body import ArmBody
 from rx150lab.dynamixel import ServoBus, open_port
 from rx150lab.ik import analytic
 from rx150lab.model import RX150
 from rx150lab.sim import ManualClock
-from rx150lab.sim.body import ArmBody
 
 DOWN = math.pi / 2  # the gripper's pitch pointing straight down
 TICK_WRAP = 32768

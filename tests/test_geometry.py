@@ -100,7 +100,8 @@ def test_no_module_but_the_model_writes_the_arm_lengths():
     from there (a change to the arm's geometry is one edit)."""
     lengths = {0.06566, 0.03891, 0.065, 0.043, 0.023, 0.027575, 0.10457, 0.158575, 0.25457,
                0.358575}
-    files = [ROOT / "rx150lab" / f for f in ("kinematics.py", "dh.py", "units.py")]
+    files = [ROOT / "rx150lab" / f for f in ("dh.py", "units.py", "body.py")]
+    files += sorted((ROOT / "rx150lab" / "kinematics").glob("*.py"))
     files += sorted((ROOT / "rx150lab" / "ik").glob("*.py"))
     for path in files:
         for node in ast.walk(ast.parse(path.read_text())):
@@ -161,7 +162,7 @@ def test_second_model_link_frames_dh_tables_and_planar_points(q):
     assert_allclose(T[-1], poe(RX200_M, RX200_S, q), atol=1e-12)
     assert_allclose(DHChain(RX200.dh_table, RX200.tool).fk(q), T[-1], atol=1e-12)
     assert_allclose(DHChain(RX200.mdh_table, RX200.tool, modified=True).fk(q), T[-1], atol=1e-12)
-    pts = planar_points(q, chain_lengths(RX200))
+    pts = planar_points(q, RX200)
     r = math.hypot(*T[-1][:2, 3]) * (1 if T[-1][:2, 3] @ [math.cos(q[0]), math.sin(q[0])] >= 0
                                      else -1)
     assert_allclose(pts["ee"], (r, T[-1][2, 3]), atol=1e-12)

@@ -7,6 +7,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from rx150lab.body import ArmBody
 from rx150lab.kinematics import LINK_NAMES, link_frames, rotation_z, rpy_to_matrix
 from rx150lab.model import RX150
 from rx150lab.sim.blocks import (
@@ -16,7 +17,6 @@ from rx150lab.sim.blocks import (
     segment_hits_box,
     upright,
 )
-from rx150lab.sim.body import ArmBody
 
 ANGLE = st.floats(-math.pi, math.pi)
 COORD = st.floats(-0.1, 0.1)

@@ -26,7 +26,7 @@ from .. import arguments, ik
 from ..dynamixel.configuration import MAX_PROFILE_TIME
 from ..dynamixel.control_table import OPERATING_MODES
 from ..dynamixel.errors import ServoError, ServoHardwareError
-from ..kinematics import _refuse_huge_angles, fk, pose_from_components, reachable_yaw
+from ..kinematics import fk, pose_from_components, reachable_yaw
 from ..model import RX150, ArmModel
 from ..trajectory import CartesianPathError, TrajectoryError, cartesian_line
 from ..units import seconds_to_profile_ms
@@ -340,11 +340,11 @@ class Arm(Teaching):
 
     def get_ee_pose(self) -> np.ndarray:
         """The gripper's pose now: FK of the measured joint angles (4x4, base_link)."""
-        return fk(self.get_joint_positions())
+        return fk(self.get_joint_positions(), model=self.model)
 
     def get_ee_pose_command(self) -> np.ndarray:
         """The gripper's commanded pose: FK of the commanded joint angles (4x4)."""
-        return fk(self._commands)
+        return fk(self._commands, model=self.model)
 
     @property
     def T_sb(self) -> np.ndarray:
@@ -361,7 +361,7 @@ class Arm(Teaching):
         n = self.model.n_joints
         what = f"{n} joint angles in rad, {', '.join(self.model.joint_names)}"
         a = arguments.real_array(q, name, (n,), what)
-        _refuse_huge_angles(a, name, f"{name} holds the {what}")
+        arguments.bounded_angles(a, name, f"{name} holds the {what}")
         return a
 
     @_servo_faults
@@ -408,7 +408,7 @@ class Arm(Teaching):
         safety.check_speeds(q0, goal, mt, at, self.limits)
         at = min(at, mt / 2)
         path = safety.move_path(q0, goal, mt, at, self.limits)
-        safety.check_clearance(path.t, path.q, self.base_pose)
+        safety.check_clearance(path.t, path.q, self.base_pose, model=self.model)
         return goal, path.duration
 
     def _move(self, q, moving_time, accel_time, blocking: bool, execute: bool = True) -> bool:
@@ -547,7 +547,7 @@ class Arm(Teaching):
         q0 = self._commands if custom_guess is None else \
             self._joint_vector(custom_guess, "custom_guess")
         execute = arguments.flag(execute, "execute")
-        res = ik.solve(T, q0=q0)
+        res = ik.solve(T, q0=q0, model=self.model)
         if not res.success:
             return res.q, self._refuse(IKFailed(f"No valid pose could be found: {res.reason}",
                                                 res))

@@ -14,16 +14,17 @@ Three questions, in this order:
    arrive at different times, so such a move is refused with the moving_time that would do.
 3. **The table and the base.** The path the servos will run (``trajectory.trapezoid_profile``,
    sampled so that no joint turns more than ``PATH_STEP_RAD`` between samples) is checked with
-   the arm's body as the simulator models it (``rx150lab.sim.body.ArmBody``: the elbow, the
-   wrist, the gripper and the corners of both finger pads; the base column round the waist and
-   shoulder): every point must stay ``TABLE_MARGIN`` above the table top (world z = 0, with the
-   arm's base pose) and nothing may enter the base column. So a move the Arm accepts never
-   meets the simulated table, and the margin covers the sampling and a real servo's tracking.
+   the arm's body, the one the simulator uses too (``rx150lab.body.ArmBody`` of the Arm's model:
+   the elbow, the wrist, the gripper and the corners of both finger pads; the base column round
+   the waist and shoulder): every point must stay ``TABLE_MARGIN`` above the table top (world
+   z = 0, with the arm's base pose) and nothing may enter the base column. So a move the Arm
+   accepts never meets the simulated table, and the margin covers the sampling and a real
+   servo's tracking.
    A move that starts low may go up but not further down, and one that starts in the base
    column may leave it, so an arm that got there can always be moved out.
 
-What is simplified: links are segments and fingers rectangles, with the simulator's estimates of
-the pad size and the base column (``sim.body``); the fingers are taken fully open for the table
+What is simplified: links are segments and fingers rectangles, with the body's estimates of
+the pad size and the base column (``rx150lab.body``); the fingers are taken fully open for the table
 (the lowest their corners reach) and closed for the base column (the nearest they come to the
 waist axis), so a move is safe wherever the gripper is; blocks are not obstacles here (the Arm
 does not know where they are; the simulator does, and stops the arm on them).
@@ -46,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..body import ArmBody, arm_body
 from ..model import RX150, ArmModel
 from ..trajectory import Trajectory, first_violation, time_based_profile, trapezoid_profile
 from ..units import RAD_PER_TICK, seconds_to_profile_ms
@@ -78,18 +80,6 @@ _DEPTH_TOL = 1e-6
 #: the parts ``ArmBody.pose(...).points()`` returns, in order (for messages)
 BODY_POINTS = ("the elbow", "the wrist", "the gripper") + ("the left finger",) * 4 + \
     ("the right finger",) * 4
-
-_BODY = []
-
-
-def arm_body():
-    """The RX150's body as the simulator models it (``rx150lab.sim.body.ArmBody``), made once."""
-    if not _BODY:
-        from ..sim.body import ArmBody
-
-        _BODY.append(ArmBody(RX150))
-    return _BODY[0]
-
 
 def _deg(rad: float) -> str:
     return f"{math.degrees(rad):+.1f}°"
@@ -195,16 +185,18 @@ def move_path(q0: ArrayLike, q1: ArrayLike, moving_time: float, accel_time: floa
                              speed_limit=limits.velocity)
 
 
-def body_points(Q: ArrayLike, finger: float = RX150.gripper.finger_max) -> np.ndarray:
-    """The ``BODY_POINTS`` in base_link for joint angles Q, fingers ``finger`` m from the
-    centre: (n,) -> (P, 3), (N, n) -> (N, P, 3).
+def body_points(Q: ArrayLike, finger: float | None = None,
+                model: ArmModel = RX150) -> np.ndarray:
+    """The ``BODY_POINTS`` in base_link of the arm ``model`` for joint angles Q, fingers
+    ``finger`` m from the centre (None: fully open): (n,) -> (P, 3), (N, n) -> (N, P, 3).
 
     >>> p = body_points(RX150.home)
     >>> BODY_POINTS[2], p[2].round(6).tolist()                  # fingers_link, at home
     ('the gripper', [0.331, 0.0, 0.25457])
     """
     Q = np.asarray(Q, dtype=float)
-    body = arm_body()
+    body: ArmBody = arm_body(model)
+    finger = body.finger_max if finger is None else finger
     pts = np.array([body.pose(q, finger).points() for q in np.atleast_2d(Q).tolist()])
     return pts[0] if Q.ndim == 1 else pts
 
@@ -217,17 +209,20 @@ def _heights(pts: np.ndarray, base_pose: np.ndarray | None) -> np.ndarray:
 
 
 def check_clearance(t: ArrayLike, Q: ArrayLike, base_pose: np.ndarray | None = None,
-                    finger: float = RX150.gripper.finger_max,
-                    q_start: ArrayLike | None = None, margin: float = TABLE_MARGIN) -> None:
-    """Refuse a path (times ``t`` (N,), joint angles ``Q`` (N, n)) that brings a ``BODY_POINTS``
-    point within ``margin`` (m) of the table top (world z = 0) or a part into the base column
-    (``CollisionError``, naming the part, where and when). ``q_start`` is where the whole move
+                    finger: float | None = None, q_start: ArrayLike | None = None,
+                    margin: float = TABLE_MARGIN, model: ArmModel = RX150) -> None:
+    """Refuse a path (times ``t`` (N,), joint angles ``Q`` (N, n)) of the arm ``model`` that
+    brings a ``BODY_POINTS`` point within ``margin`` (m) of the table top (world z = 0) or a part
+    into the base column (``CollisionError``, naming the part, where and when). ``finger`` is
+    the finger distance (m) the table is checked with (None: fully open, the lowest the pads
+    reach). ``q_start`` is where the whole move
     starts (``Q[0]`` unless this is a later piece of a long path): a point already low there may
     rise but not sink, and a part already in the base column may leave it."""
     t = np.asarray(t, dtype=float)
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     q0 = Q[0] if q_start is None else np.asarray(q_start, dtype=float)
-    body = arm_body()
+    body = arm_body(model)
+    finger = body.finger_max if finger is None else finger
     start = body.pose(q0.tolist(), finger)
     poses = [body.pose(q, finger) for q in Q.tolist()]
     z = _heights(np.array([p.points() for p in poses]), base_pose)     # (N, P)
@@ -245,7 +240,7 @@ def check_clearance(t: ArrayLike, Q: ArrayLike, base_pose: np.ndarray | None = N
             f"there in two moves (up first, then across).")
     # A pad corner nears the waist axis as the fingers close (the column is round), so the
     # column is checked with the fingers closed, whatever ``finger`` the table was checked with.
-    closed = RX150.gripper.finger_min
+    closed = body.finger_min
     if body.in_base_column(body.pose(q0.tolist(), closed)) is not None:
         return                                     # already in the base column: may leave it
     for i, q in enumerate(Q.tolist()):

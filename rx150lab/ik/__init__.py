@@ -1,6 +1,7 @@
-"""Inverse kinematics for the RX150: the closed form (every branch), a general numeric solver for
-any DH table, and the thesis's optimisation method, all returning results that say why a target
-failed.
+"""Inverse kinematics for the RX150 and the arms of its family: the closed form (every branch), a
+general numeric solver for any DH table, and the thesis's optimisation method, all returning
+results that say why a target failed. Every solver takes ``model=`` (the RX150 by default) and
+uses that arm's lengths and limits.
 
 Where to find what:
 
@@ -23,8 +24,9 @@ Given the pitch, the wrist axis sits 0.158575 m behind the gripper centre, and t
 (0.158 m, with its 5 cm elbow offset φ) and forearm (0.15 m) reach it as a two-link arm, elbow
 up or down. The waist can also turn the other way (q1 + π) with the arm reaching back over the
 top, so a pose has up to four solutions. A position alone leaves the pitch free: ``solve`` picks
-the feasible pitch nearest the reference one, exactly. The lengths come from
-``kinematics.chain_lengths`` and every answer is measured with ``kinematics``' FK.
+the feasible pitch nearest the reference one, exactly. The lengths come from the model's URDF
+joints (``kinematics.planar_chain``, read once per model, in ``_rx150.geometry``) and every
+answer is measured with that model's FK.
 
 Joint signs are Interbotix's (a positive pitch points the gripper down); metres and radians.
 
@@ -46,7 +48,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import arguments
-from ._rx150 import _HOME, MAX_REACH, parse_q0, parse_target, tolerance
+from ..model import RX150, ArmModel
+from ._rx150 import MAX_REACH, geometry, parse_q0, parse_target, tolerance
 from .closed_form import _solve_pose, analytic, analytic_batch
 from .damped_least_squares import NUMERIC_OPTIONS, numeric
 from .position import _solve_position
@@ -86,10 +89,11 @@ def _check_options(method, options: dict) -> None:
 
 def solve(target: ArrayLike, q0: ArrayLike | None = None, method: str = "auto", *,
           tol_position: float | None = None, tol_orientation: float | None = None,
-          **options) -> IKResult:
+          model: ArmModel = RX150, **options) -> IKResult:
     """Joint angles that put the gripper at ``target``: a 4x4 pose or an (x, y, z) position.
 
-    ``method``: "auto" / "analytic" (the RX150's closed form: exact, every branch, the one nearest
+    ``model`` is the arm (the RX150 by default; any arm of its family, with its own lengths and
+    limits). ``method``: "auto" / "analytic" (the closed form: exact, every branch, the one nearest
     ``q0`` wins), "numeric" (damped least squares with limits and restarts, see ``numeric``) or
     "slsqp" (the thesis's optimisation, position only, see ``thesis_slsqp``); ``options`` go to
     that solver, and an option it does not take is refused (``METHODS`` lists them). ``q0=None``
@@ -111,32 +115,34 @@ def solve(target: ArrayLike, q0: ArrayLike | None = None, method: str = "auto", 
     """
     _check_options(method, options)
     if method in ("auto", "analytic"):
+        g = geometry(model)
         parsed = parse_target(target)
         q0t = parse_q0(q0)
         tol_p = 1e-6 if tol_position is None else tolerance(tol_position, "tol_position")
         tol_o = (1e-6 if tol_orientation is None else
                  tolerance(tol_orientation, "tol_orientation"))
         if parsed[0] == "position":
-            return _solve_position(parsed[1], q0t, tol_p)
-        return _solve_pose(parsed[1], parsed[2], q0t, tol_p, tol_o)
+            return _solve_position(g, parsed[1], q0t, tol_p)
+        return _solve_pose(g, parsed[1], parsed[2], q0t, tol_p, tol_o)
     tols = {k: v for k, v in (("tol_position", tol_position),
                               ("tol_orientation", tol_orientation)) if v is not None}
     if method == "numeric":
-        return numeric(target, q0=q0, **tols, **options)
+        return numeric(target, q0=q0, model=model, **tols, **options)
     if np.shape(target) == (4, 4):
         raise ValueError("method='slsqp' (the thesis's method) solves positions only; pass "
                          "target[:3, 3] or use method='auto'")
     if "tol_orientation" in tols:
         raise TypeError("method='slsqp' solves positions only: tol_orientation does not apply")
-    return thesis_slsqp(target, q0=_HOME if q0 is None else q0, **tols, **options)
+    return thesis_slsqp(target, q0=model.home if q0 is None else q0, model=model, **tols,
+                        **options)
 
 
-def solve_path(targets: Iterable, q0: ArrayLike | None = None, method: str = "auto",
-               **options) -> list[IKResult]:
+def solve_path(targets: Iterable, q0: ArrayLike | None = None, method: str = "auto", *,
+               model: ArmModel = RX150, **options) -> list[IKResult]:
     """Solve a sequence of targets, each warm-started from the previous answer.
 
-    ``targets`` is a list (or an (N, 3) / (N, 4, 4) array) of what ``solve`` takes; an error
-    names the target it is about (``targets[7]: ...``).
+    ``targets`` is a list (or an (N, 3) / (N, 4, 4) array) of what ``solve`` takes, for the arm
+    ``model``; an error names the target it is about (``targets[7]: ...``).
 
     >>> res = solve_path([[0.25, 0.0, 0.15 + 0.01 * k] for k in range(5)])
     >>> all(r.success for r in res)
@@ -158,7 +164,7 @@ def solve_path(targets: Iterable, q0: ArrayLike | None = None, method: str = "au
     out, q = [], q0
     for i, t in enumerate(items):
         try:
-            res = solve(t, q0=q, method=method, **options)
+            res = solve(t, q0=q, method=method, model=model, **options)
         except (TypeError, ValueError) as exc:
             raise type(exc)(f"targets[{i}]: {exc}") from exc
         out.append(res)

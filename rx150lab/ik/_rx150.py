@@ -1,34 +1,90 @@
-"""The RX150 as the closed-form solvers see it: the lengths from ``kinematics.chain_lengths``,
-the limits from the model, the scalar FK from ``kinematics``, small helpers that word the
-reasons, and the checks every solver applies to a target and a start configuration."""
+"""An arm of the RX150's family as the closed-form solvers see it: its lengths (from
+``kinematics.planar_chain`` of the model given), its limits, its scalar FK, small helpers that
+word the reasons, and the checks every solver applies to a target and a start configuration.
+
+``geometry(model)`` makes an ``ArmGeometry`` once per model and keeps it; every solver function
+takes one as its first argument, so one solver serves the RX150 (the default everywhere) and
+any arm of the Interbotix 5-DOF layout with its own lengths and limits.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from .. import arguments
-from ..kinematics import MAX_JOINT_ANGLE, _fk_math, _refuse_huge_angles, chain_lengths
-from ..model import RX150
+from ..arguments import MAX_JOINT_ANGLE, bounded_angles
+from ..kinematics import PlanarChain, planar_chain
+from ..model import RX150, ArmModel
 
-_H, _EX, _EZ, _L3, _L4 = chain_lengths(RX150)
-_L2 = math.hypot(_EX, _EZ)          # shoulder axis -> elbow axis
-_PHI = math.atan2(_EZ, _EX)         # the upper arm's offset angle
-_CPHI, _SPHI = math.cos(_PHI), math.sin(_PHI)
-_LO = tuple(float(v) for v in RX150.lower)
-_HI = tuple(float(v) for v in RX150.upper)
-_NAMES = RX150.joint_names
-#: range of the pitch sum q2 + q3 + q4 the joint limits allow
-_S_LO, _S_HI = _LO[1] + _LO[2] + _LO[3], _HI[1] + _HI[2] + _HI[3]
 _TWO_PI = 2.0 * math.pi
-#: shoulder axis to gripper centre with everything stretched out (m)
-MAX_REACH = _L2 + _L3 + _L4
-_LIMIT_TOL = 1e-9   # as RX150.within_limits
+_LIMIT_TOL = 1e-9   # as ArmModel.within_limits
 _C_TOL = 1e-9       # |cos(elbow)| overshoot treated as round-off (< 1e-10 m)
-_HOME = tuple(float(v) for v in RX150.home)
 #: targets farther than this from the base (m) are refused as a units mistake
 MAX_COORDINATE = 1000.0
+
+
+@dataclass(frozen=True, eq=False)
+class ArmGeometry:
+    """What the closed-form solvers need of one arm, computed once from its model: the planar
+    chain's lengths (shoulder height ``h``, upper arm ``l2`` with its offset angle ``phi``,
+    forearm ``l3``, wrist to gripper centre ``l4``), the joint limits as tuples, the range of the
+    pitch sum q2 + q3 + q4 they allow, the stretched arm's reach and the scalar FK."""
+
+    model: ArmModel
+    chain: PlanarChain
+    h: float
+    l2: float
+    l3: float
+    l4: float
+    phi: float
+    cphi: float
+    sphi: float
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+    names: tuple[str, ...]
+    s_lo: float
+    s_hi: float
+    max_reach: float
+    home: tuple[float, ...]
+    fk_math: Callable
+
+    @classmethod
+    def of(cls, model: ArmModel) -> ArmGeometry:
+        chain = planar_chain(model)
+        h, ex, ez, l3, l4 = chain.lengths
+        l2, phi = math.hypot(ex, ez), math.atan2(ez, ex)
+        lo = tuple(float(v) for v in model.lower)
+        hi = tuple(float(v) for v in model.upper)
+        return cls(model, chain, h, l2, l3, l4, phi, math.cos(phi), math.sin(phi), lo, hi,
+                   model.joint_names, lo[1] + lo[2] + lo[3], hi[1] + hi[2] + hi[3],
+                   l2 + l3 + l4, tuple(float(v) for v in model.home), chain.fk_math)
+
+
+_RX150 = ArmGeometry.of(RX150)
+_GEOMETRIES: dict[int, ArmGeometry] = {}
+
+
+def geometry(model: ArmModel = RX150) -> ArmGeometry:
+    """The ``ArmGeometry`` of ``model`` (checked: an ``ArmModel`` of the RX150's family), made on
+    first use and kept."""
+    if model is RX150:
+        return _RX150
+    g = _GEOMETRIES.get(id(model))
+    if g is None or g.model is not model:
+        g = ArmGeometry.of(model)
+        if len(_GEOMETRIES) >= 64:
+            _GEOMETRIES.clear()
+        _GEOMETRIES[id(model)] = g
+    return g
+
+
+#: the RX150's shoulder axis to gripper centre with everything stretched out (m);
+#: ``geometry(model).max_reach`` for another arm
+MAX_REACH = _RX150.max_reach
 
 
 def _wrap(a: float) -> float:
@@ -41,10 +97,10 @@ def _wrap(a: float) -> float:
     return a - math.pi
 
 
-def _errors(q, p, R=None) -> tuple[float, float]:
+def _errors(g: ArmGeometry, q, p, R=None) -> tuple[float, float]:
     """(position error, orientation error) of configuration ``q`` against target p (and R),
-    measured by ``kinematics``' scalar FK."""
-    x, y, z, Rq = _fk_math(*q)
+    measured by the arm's scalar FK."""
+    x, y, z, Rq = g.fk_math(*q)
     ep = math.hypot(x - p[0], y - p[1], z - p[2])
     if R is None:
         return ep, 0.0
@@ -53,25 +109,27 @@ def _errors(q, p, R=None) -> tuple[float, float]:
     return ep, 2.0 * math.asin(min(1.0, chord / (2.0 * math.sqrt(2.0))))
 
 
-def _violation(i: int, v: float) -> float:
+def _violation(g: ArmGeometry, i: int, v: float) -> float:
     """How far joint i's angle v lies outside its limits (0 inside)."""
-    if v < _LO[i]:
-        return _LO[i] - v
-    if v > _HI[i]:
-        return v - _HI[i]
+    if v < g.lo[i]:
+        return g.lo[i] - v
+    if v > g.hi[i]:
+        return v - g.hi[i]
     return 0.0
 
 
-def _total_violation(q) -> float:
-    return sum(_violation(i, v) for i, v in enumerate(q))
+def _total_violation(g: ArmGeometry, q) -> float:
+    return sum(_violation(g, i, v) for i, v in enumerate(q))
 
 
-def _inside(q) -> bool:
-    return all(_LO[i] - _LIMIT_TOL <= v <= _HI[i] + _LIMIT_TOL for i, v in enumerate(q))
+def _inside(g: ArmGeometry, q) -> bool:
+    lo, hi = g.lo, g.hi
+    return all(lo[i] - _LIMIT_TOL <= v <= hi[i] + _LIMIT_TOL for i, v in enumerate(q))
 
 
-def _clip(q) -> list[float]:
-    return [min(max(v, _LO[i]), _HI[i]) for i, v in enumerate(q)]
+def _clip(g: ArmGeometry, q) -> list[float]:
+    lo, hi = g.lo, g.hi
+    return [min(max(v, lo[i]), hi[i]) for i, v in enumerate(q)]
 
 
 def _deg(a: float) -> str:
@@ -79,16 +137,16 @@ def _deg(a: float) -> str:
         else f"{math.degrees(a):+.1f}°"
 
 
-def _limit_words(q) -> str:
+def _limit_words(g: ArmGeometry, q) -> str:
     """'elbow beyond its +95° limit by 12.3°' for each joint of q outside its limits."""
     parts = []
     for i, v in enumerate(q):
-        over = _violation(i, v)
+        over = _violation(g, i, v)
         if over > _LIMIT_TOL:
-            lim = _HI[i] if v > _HI[i] else _LO[i]
+            lim = g.hi[i] if v > g.hi[i] else g.lo[i]
             by = math.degrees(over)
             by_s = f"{by:.1f}°" if by >= 0.1 else f"{by:.2g}°"
-            parts.append(f"{_NAMES[i]} beyond its {_deg(lim)} limit by {by_s}")
+            parts.append(f"{g.names[i]} beyond its {_deg(lim)} limit by {by_s}")
     return " and ".join(parts)
 
 
@@ -127,8 +185,8 @@ def parse_target(target, name: str = "target"):
         T = target
     else:
         T = arguments.real_array(target, name, [(3,), (4, 4)],
-                               hint="give an (x, y, z) position in metres or a 4x4 pose, e.g. "
-                                    "kinematics.pose_5dof(x, y, z, pitch)")
+                                 hint="give an (x, y, z) position in metres or a 4x4 pose, e.g. "
+                                      "kinematics.pose_5dof(x, y, z, pitch)")
     if T.shape == (3,):
         p = tuple(T.tolist())
     else:
@@ -155,7 +213,7 @@ def parse_q0(q0, n: int = 5, name: str = "q0"):
             return tuple(q)
     hint = f"{name} is the start (and reference) configuration, or None for the home pose"
     q = arguments.real_array(q0, name, (n,), f"{n} joint angles in rad", hint=hint)
-    _refuse_huge_angles(q, name, hint)   # a distance to 1e154 rad would overflow when squared
+    bounded_angles(q, name, hint)   # a distance to 1e154 rad would overflow when squared
     return tuple(q.tolist())
 
 

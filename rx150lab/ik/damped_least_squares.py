@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 
 from .. import arguments
 from ..kinematics import DHChain
-from ..model import RX150
+from ..model import RX150, ArmModel, check_model
 from ._rx150 import _TWO_PI, parse_q0, parse_target, tolerance
 from .result import IKResult
 
@@ -76,7 +76,17 @@ def _user_evaluator(fk: Callable, n: int, jacobian: Callable | None):
     return evaluate
 
 
-_RX150_CHAIN = DHChain(RX150.dh_table, RX150.tool)
+_CHAINS: dict[int, tuple[ArmModel, DHChain]] = {}
+
+
+def _model_chain(model: ArmModel) -> DHChain:
+    """The DH chain of ``model``'s standard table and tool, made once per model."""
+    entry = _CHAINS.get(id(model))
+    if entry is None or entry[0] is not model:
+        if len(_CHAINS) >= 64:
+            _CHAINS.clear()
+        entry = _CHAINS[id(model)] = (model, DHChain(model.dh_table, model.tool))
+    return entry[1]
 
 
 def _into_limits(q, lower, upper, periodic):
@@ -107,9 +117,9 @@ def _damped_step(J, e, lam, q, lower, upper):
     return dq
 
 
-def _limits(lower, upper, n: int):
-    if lower is None and upper is None and n == 5:
-        return RX150.lower, RX150.upper
+def _limits(lower, upper, n: int, model: ArmModel | None):
+    if lower is None and upper is None and model is not None:
+        return model.lower, model.upper
     lo = np.full(n, -math.pi) if lower is None else arguments.real_array(lower, "lower", (n,))
     hi = np.full(n, math.pi) if upper is None else arguments.real_array(upper, "upper", (n,))
     if not np.all(lo <= hi):
@@ -125,7 +135,8 @@ def numeric(target: ArrayLike, q0: ArrayLike | None = None, *,
             jacobian: Callable | None = None, lower: ArrayLike | None = None,
             upper: ArrayLike | None = None, tol_position: float = 1e-10,
             tol_orientation: float = 1e-10, max_iterations: int = 40, restarts: int = 100,
-            seed: int = 0, orientation_scale: float = 0.2, time_limit: float = 10.0) -> IKResult:
+            seed: int = 0, orientation_scale: float = 0.2, time_limit: float = 10.0,
+            model: ArmModel = RX150) -> IKResult:
     """Damped least squares (Levenberg-Marquardt) IK with joint limits and random restarts, for
     any arm described by a DH table (or by ``fk`` / ``jacobian`` callables).
 
@@ -136,7 +147,9 @@ def numeric(target: ArrayLike, q0: ArrayLike | None = None, *,
     into the limits. A start that stalls is abandoned for a random in-limit start (seeded: the
     same call gives the same answer). At most ``max_iterations`` steps per start, ``restarts``
     restarts and ``time_limit`` seconds (the RX150 never needs more than a fraction of one; a
-    slow ``fk`` of your own might). Defaults: the RX150's DH table and limits.
+    slow ``fk`` of your own might). Defaults: the DH table, tool and limits of ``model`` (the
+    RX150's unless another ``ArmModel`` is given); ``lower``/``upper`` replace the limits, which
+    are ±π for a ``table`` or ``fk`` with another number of joints than the model's.
 
     >>> from rx150lab.kinematics import fk
     >>> res = numeric(fk([0.3, 0.2, 0.4, -0.3, 0.1]))
@@ -157,12 +170,14 @@ def numeric(target: ArrayLike, q0: ArrayLike | None = None, *,
                          "jacobian=...)")
     elif table is not None:
         chain = DHChain(table, tool, modified)
-        n, evaluate = chain.n, chain._evaluate
+        n, evaluate = chain.n, chain.evaluate_checked
     else:
         if tool is not None or modified:
             raise ValueError("tool and modified describe a DH table: pass table=... too")
-        n, evaluate = 5, _RX150_CHAIN._evaluate
-    lower, upper = _limits(lower, upper, n)
+        chain = _model_chain(check_model(model))
+        n, evaluate = chain.n, chain.evaluate_checked
+    model = check_model(model)
+    lower, upper = _limits(lower, upper, n, model if n == model.n_joints else None)
     tol_position = tolerance(tol_position, "tol_position")
     tol_orientation = tolerance(tol_orientation, "tol_orientation")
     max_iterations = arguments.integer(max_iterations, "max_iterations", lo=1, hi=100_000)

@@ -1,4 +1,5 @@
-"""The nearest point the RX150 can reach: the best attempt at a target it cannot reach.
+"""The nearest point an arm of the RX150's family can reach: the best attempt at a target it
+cannot reach.
 
 When a target is out of reach, the answer a student can use is the reachable point closest to
 it (and how far that is). The waist turns the arm's plane towards the target, so the question
@@ -22,39 +23,37 @@ from __future__ import annotations
 import itertools
 import math
 
-from ._rx150 import _HI, _L2, _L3, _L4, _LIMIT_TOL, _LO, _PHI, _wrap
-
-_LEN = (_L2, _L3, _L4)
-_OFF = (-_PHI, 0.0, 0.0)
-#: the planar joints (shoulder, elbow, wrist_angle): their limits
-_JLO, _JHI = _LO[1:4], _HI[1:4]
+from ._rx150 import _LIMIT_TOL, ArmGeometry, _wrap
 
 
-def _planar_ee(q2: float, q3: float, q4: float) -> tuple[float, float]:
+def _planar_ee(arm: ArmGeometry, q2: float, q3: float, q4: float) -> tuple[float, float]:
     """Gripper centre (r, Y) from the shoulder axis, Y down, for the planar joints."""
-    a2, a3 = q2 - _PHI, q2 + q3
+    a2, a3 = q2 - arm.phi, q2 + q3
     a4 = a3 + q4
-    return (_L2 * math.cos(a2) + _L3 * math.cos(a3) + _L4 * math.cos(a4),
-            _L2 * math.sin(a2) + _L3 * math.sin(a3) + _L4 * math.sin(a4))
+    return (arm.l2 * math.cos(a2) + arm.l3 * math.cos(a3) + arm.l4 * math.cos(a4),
+            arm.l2 * math.sin(a2) + arm.l3 * math.sin(a3) + arm.l4 * math.sin(a4))
 
 
-def _group_vector(g, start_angle: float, rel: dict) -> tuple[float, float]:
+def _group_vector(arm: ArmGeometry, g, start_angle: float, rel: dict) -> tuple[float, float]:
     """Sum of the links of a welded group of nodes whose first node is at ``start_angle``."""
+    lengths, offsets = (arm.l2, arm.l3, arm.l4), (-arm.phi, 0.0, 0.0)
     x = y = 0.0
     for k in g:
         if k:
-            a = start_angle + rel[k] + _OFF[k - 1]
-            x += _LEN[k - 1] * math.cos(a)
-            y += _LEN[k - 1] * math.sin(a)
+            a = start_angle + rel[k] + offsets[k - 1]
+            x += lengths[k - 1] * math.cos(a)
+            y += lengths[k - 1] * math.sin(a)
     return x, y
 
 
-def nearest_planar(cr: float, cY: float, pitch: float | None = None):
-    """(distance, (q2, q3, q4)) of the in-limit planar configuration whose gripper centre is
-    nearest (cr, cY) (shoulder axis at the origin, Y down); with ``pitch`` the pitch sum
-    q2 + q3 + q4 is held at it (mod 2π). None when no configuration has that pitch."""
+def nearest_planar(arm: ArmGeometry, cr: float, cY: float, pitch: float | None = None):
+    """(distance, (q2, q3, q4)) of the in-limit planar configuration of ``arm`` whose gripper
+    centre is nearest (cr, cY) (shoulder axis at the origin, Y down); with ``pitch`` the pitch
+    sum q2 + q3 + q4 is held at it (mod 2π). None when no configuration has that pitch."""
+    # the planar joints (shoulder, elbow, wrist_angle): their limits
+    jlo, jhi = arm.lo[1:4], arm.hi[1:4]
     best = None
-    for fixed in itertools.product(*[(None, lo, hi) for lo, hi in zip(_JLO, _JHI)]):
+    for fixed in itertools.product(*[(None, lo, hi) for lo, hi in zip(jlo, jhi)]):
         # groups of nodes 0..3 welded by fixed joints; node j starts a group when joint j is free
         groups, cur = [], [0]
         for j, a in enumerate(fixed, start=1):
@@ -87,7 +86,7 @@ def nearest_planar(cr: float, cY: float, pitch: float | None = None):
 
         Cx = Cy = 0.0
         for g in anchored:
-            vx, vy = _group_vector(g, base[g[0]], rel)
+            vx, vy = _group_vector(arm, g, base[g[0]], rel)
             Cx += vx
             Cy += vy
         if turning:
@@ -95,7 +94,7 @@ def nearest_planar(cr: float, cY: float, pitch: float | None = None):
             if math.hypot(dx, dy) < 1e-15:
                 continue     # every direction is as near; the faces around it cover this
             beta = math.atan2(dy, dx)
-            shapes = [math.atan2(*_group_vector(g, 0.0, rel)[::-1]) for g in turning]
+            shapes = [math.atan2(*_group_vector(arm, g, 0.0, rel)[::-1]) for g in turning]
             sign_sets = itertools.product((0.0, math.pi), repeat=len(turning))
         else:
             sign_sets, shapes, beta = [()], [], 0.0
@@ -110,11 +109,11 @@ def nearest_planar(cr: float, cY: float, pitch: float | None = None):
             q = []
             for j in range(1, 4):
                 v = fixed[j - 1] if fixed[j - 1] is not None else _wrap(theta[j] - theta[j - 1])
-                if not _JLO[j - 1] - _LIMIT_TOL <= v <= _JHI[j - 1] + _LIMIT_TOL:
+                if not jlo[j - 1] - _LIMIT_TOL <= v <= jhi[j - 1] + _LIMIT_TOL:
                     break
-                q.append(min(max(v, _JLO[j - 1]), _JHI[j - 1]))
+                q.append(min(max(v, jlo[j - 1]), jhi[j - 1]))
             else:
-                er, eY = _planar_ee(*q)
+                er, eY = _planar_ee(arm, *q)
                 d = math.hypot(er - cr, eY - cY)
                 if best is None or d < best[0]:
                     best = (d, tuple(q))

@@ -1,8 +1,8 @@
-"""The RX150's closed-form IK for a position only: the pitch is free, so ``solve`` picks, on each
-branch, the feasible pitch nearest the reference one, exactly (the edges of the feasible pitch
-set are computed in closed form, see ``_critical_pitches``). When no pitch works, the best
-attempt is the nearest point the arm can reach (``nearest_position``) and the reason says how far
-that is and what blocks the target.
+"""The closed-form IK of the RX150 (and its family) for a position only: the pitch is free, so
+``solve`` picks, on each branch, the feasible pitch nearest the reference one, exactly (the edges
+of the feasible pitch set are computed in closed form, see ``_critical_pitches``). When no pitch
+works, the best attempt is the nearest point the arm can reach (``nearest_position``) and the
+reason says how far that is and what blocks the target.
 """
 
 from __future__ import annotations
@@ -14,23 +14,12 @@ import numpy as np
 
 from ._rx150 import (
     _C_TOL,
-    _H,
-    _HI,
-    _HOME,
-    _L2,
-    _L3,
-    _L4,
     _LIMIT_TOL,
-    _LO,
-    _PHI,
-    _S_HI,
-    _S_LO,
     _TWO_PI,
-    MAX_REACH,
+    ArmGeometry,
     _clip,
     _dist2,
     _errors,
-    _fk_math,
     _fmt_len,
     _fmt_p,
     _limit_words,
@@ -59,7 +48,7 @@ def _two_link(tx: float, ty: float, la: float, lb: float):
     return out
 
 
-def _critical_pitches(r: float, Y: float) -> list[float]:
+def _critical_pitches(g: ArmGeometry, r: float, Y: float) -> list[float]:
     """Every pitch sum s in [s_lo, s_hi] at which some joint reaches a limit or the wrist leaves
     the two-link arm's reach, for the gripper centre at (r, Y) of the arm plane.
 
@@ -71,45 +60,45 @@ def _critical_pitches(r: float, Y: float) -> list[float]:
     wrist_angle at a limit -> forearm and gripper are one rigid link.
     """
     ss = []
-    for q2 in (_LO[1], _HI[1]):
-        ex, ey = _L2 * math.cos(q2 - _PHI), _L2 * math.sin(q2 - _PHI)
-        ss += [a + d for a, d in _two_link(r - ex, Y - ey, _L3, _L4)]
-    for gam in (_LO[2] + _PHI, _HI[2] + _PHI, 0.0, math.pi):
-        vx, vy = _L2 + _L3 * math.cos(gam), _L3 * math.sin(gam)
-        ss += [a + d for a, d in _two_link(r, Y, math.hypot(vx, vy), _L4)]
-    for q4 in (_LO[3], _HI[3]):
-        vx, vy = _L3 + _L4 * math.cos(q4), _L4 * math.sin(q4)
+    for q2 in (g.lo[1], g.hi[1]):
+        ex, ey = g.l2 * math.cos(q2 - g.phi), g.l2 * math.sin(q2 - g.phi)
+        ss += [a + d for a, d in _two_link(r - ex, Y - ey, g.l3, g.l4)]
+    for gam in (g.lo[2] + g.phi, g.hi[2] + g.phi, 0.0, math.pi):
+        vx, vy = g.l2 + g.l3 * math.cos(gam), g.l3 * math.sin(gam)
+        ss += [a + d for a, d in _two_link(r, Y, math.hypot(vx, vy), g.l4)]
+    for q4 in (g.lo[3], g.hi[3]):
+        vx, vy = g.l3 + g.l4 * math.cos(q4), g.l4 * math.sin(q4)
         off = math.atan2(vy, vx)
-        ss += [a + d - off + q4 for a, d in _two_link(r, Y, _L2, math.hypot(vx, vy))]
-    out = [_S_LO, _S_HI]
+        ss += [a + d - off + q4 for a, d in _two_link(r, Y, g.l2, math.hypot(vx, vy))]
+    out = [g.s_lo, g.s_hi]
     for s in ss:
-        s = _S_LO + math.fmod(s - _S_LO, _TWO_PI) % _TWO_PI
-        while s < _S_HI:
+        s = g.s_lo + math.fmod(s - g.s_lo, _TWO_PI) % _TWO_PI
+        while s < g.s_hi:
             out.append(s)
             s += _TWO_PI
     out.sort()
     return out
 
 
-def _feasible(r, Y, s, elbow):
+def _feasible(g: ArmGeometry, r, Y, s, elbow):
     """(q2, q3, q4) inside the limits for pitch sum s on this branch, else None."""
-    q2, q3, q4, c = _planar(r, Y, s, elbow)
+    q2, q3, q4, c = _planar(g, r, Y, s, elbow)
     if abs(c) > 1.0 + _C_TOL:
         return None
-    if not (_LO[1] - _LIMIT_TOL <= q2 <= _HI[1] + _LIMIT_TOL
-            and _LO[2] - _LIMIT_TOL <= q3 <= _HI[2] + _LIMIT_TOL
-            and _LO[3] - _LIMIT_TOL <= q4 <= _HI[3] + _LIMIT_TOL):
+    if not (g.lo[1] - _LIMIT_TOL <= q2 <= g.hi[1] + _LIMIT_TOL
+            and g.lo[2] - _LIMIT_TOL <= q3 <= g.hi[2] + _LIMIT_TOL
+            and g.lo[3] - _LIMIT_TOL <= q4 <= g.hi[3] + _LIMIT_TOL):
         return None
     return q2, q3, q4
 
 
-def _nearest_feasible(r, Y, elbow, s_ref, crit):
+def _nearest_feasible(g: ArmGeometry, r, Y, elbow, s_ref, crit):
     """The feasible pitch sum nearest s_ref on one branch and its joints, or None."""
-    sol = _feasible(r, Y, s_ref, elbow)
+    sol = _feasible(g, r, Y, s_ref, elbow)
     if sol is not None:
         return s_ref, sol
     if crit[0] is None:
-        crit[0] = _critical_pitches(r, Y)
+        crit[0] = _critical_pitches(g, r, Y)
     cs = crit[0]
     k = bisect_left(cs, s_ref)
     left, right = k - 1, k   # intervals (cs[left], cs[left+1]) going left, (cs[right-1], cs[right])
@@ -127,23 +116,23 @@ def _nearest_feasible(r, Y, elbow, s_ref, crit):
         if b - a < 1e-12:
             continue
         mid = 0.5 * (a + b)
-        if _feasible(r, Y, mid, elbow) is None:
+        if _feasible(g, r, Y, mid, elbow) is None:
             continue
         # the interval is feasible: take its end nearest s_ref, nudged inside against round-off
         eps = min(1e-10, 0.25 * (b - a))
         s = min(max(s_ref, a + eps), b - eps) if a < s_ref < b else (
             near + eps if near == a else near - eps)
-        sol = _feasible(r, Y, s, elbow)
-        return (s, sol) if sol is not None else (mid, _feasible(r, Y, mid, elbow))
+        sol = _feasible(g, r, Y, s, elbow)
+        return (s, sol) if sol is not None else (mid, _feasible(g, r, Y, mid, elbow))
     # feasible only at isolated pitches (a boundary case): test the events themselves
     for s in sorted(cs, key=lambda v: abs(v - s_ref)):
-        sol = _feasible(r, Y, s, elbow)
+        sol = _feasible(g, r, Y, s, elbow)
         if sol is not None:
             return s, sol
     return None
 
 
-def _position_waists(p, q_ref, only_inside: bool = True):
+def _position_waists(g: ArmGeometry, p, q_ref, only_inside: bool = True):
     """(q1, r) pairs: the waist facing the target, and turned by π to reach back over the top."""
     rxy = math.hypot(p[0], p[1])
     if rxy > 1e-12:
@@ -153,18 +142,18 @@ def _position_waists(p, q_ref, only_inside: bool = True):
         pairs = [(q_ref[0], 0.0, "front"), (_wrap(q_ref[0] + math.pi), 0.0, "back")]
     if not only_inside:
         return pairs
-    return [t for t in pairs if _LO[0] - _LIMIT_TOL <= t[0] <= _HI[0] + _LIMIT_TOL]
+    return [t for t in pairs if g.lo[0] - _LIMIT_TOL <= t[0] <= g.hi[0] + _LIMIT_TOL]
 
 
-def _solve_position(p, q0, tol_p: float) -> IKResult:
-    q_ref = q0 if q0 is not None else _HOME
-    s_ref = min(max(q_ref[1] + q_ref[2] + q_ref[3], _S_LO), _S_HI)
-    Y = _H - p[2]
+def _solve_position(g: ArmGeometry, p, q0, tol_p: float) -> IKResult:
+    q_ref = q0 if q0 is not None else g.home
+    s_ref = min(max(q_ref[1] + q_ref[2] + q_ref[3], g.s_lo), g.s_hi)
+    Y = g.h - p[2]
     best = None
-    for q1, r, side in _position_waists(p, q_ref):
+    for q1, r, side in _position_waists(g, p, q_ref):
         crit = [None]   # shared by both elbows of this waist branch, computed only if needed
         for elbow, name in ((1, "up"), (-1, "down")):
-            found = _nearest_feasible(r, Y, elbow, s_ref, crit)
+            found = _nearest_feasible(g, r, Y, elbow, s_ref, crit)
             if found is None:
                 continue
             q = (q1, *found[1], q_ref[4])
@@ -172,15 +161,15 @@ def _solve_position(p, q0, tol_p: float) -> IKResult:
             if best is None or d < best[0]:
                 best = (d, q, f"elbow {name}, {side}, pitch {math.degrees(found[0]):.1f}°")
     if best is not None:
-        q = _clip(best[1])
-        ep, _ = _errors(q, p)
+        q = _clip(g, best[1])
+        ep, _ = _errors(g, q, p)
         if ep <= tol_p:
             return IKResult(np.array(q), True, ep, 0.0, 0, f"solved: closed form, {best[2]}",
                             "analytic")
-    return _position_failure(p, q_ref, s_ref, tol_p)
+    return _position_failure(g, p, q_ref, s_ref, tol_p)
 
 
-def nearest_position(p, q_ref):
+def nearest_position(g: ArmGeometry, p, q_ref):
     """(q, distance): the in-limit configuration whose gripper centre is nearest position p.
 
     The waist faces the target or turns by π (clipped into its limits, which stop 1e-5 rad short
@@ -192,59 +181,59 @@ def nearest_position(p, q_ref):
         az = math.atan2(p[1], p[0])
     else:
         az = q_ref[0]
-    s_ref = min(max(q_ref[1] + q_ref[2] + q_ref[3], _S_LO), _S_HI)
+    s_ref = min(max(q_ref[1] + q_ref[2] + q_ref[3], g.s_lo), g.s_hi)
     best = None
     for q1 in (az, _wrap(az + math.pi)):
-        q1 = min(max(q1, _LO[0]), _HI[0])
+        q1 = min(max(q1, g.lo[0]), g.hi[0])
         c1, s1 = math.cos(q1), math.sin(q1)
         along = p[0] * c1 + p[1] * s1
-        Y = _H - p[2]
+        Y = g.h - p[2]
         found, crit = None, [None]
         for elbow in (1, -1):
-            f = _nearest_feasible(along, Y, elbow, s_ref, crit)
+            f = _nearest_feasible(g, along, Y, elbow, s_ref, crit)
             if f is not None and (found is None or abs(f[0] - s_ref) < abs(found[0] - s_ref)):
                 found = f
         if found is not None:
             planar = (0.0, found[1])
         else:
-            planar = nearest_planar(along, Y)
+            planar = nearest_planar(g, along, Y)
         if planar is None:
             continue
-        q = _clip((q1, *planar[1], q_ref[4]))
-        key = (_errors(q, p)[0], _dist2(q, q_ref))
+        q = _clip(g, (q1, *planar[1], q_ref[4]))
+        key = (_errors(g, q, p)[0], _dist2(q, q_ref))
         if best is None or key < best[0]:
             best = (key, q)
     return best[1], best[0][0]
 
 
-def _position_failure(p, q_ref, s_ref, tol_p) -> IKResult:
+def _position_failure(g: ArmGeometry, p, q_ref, s_ref, tol_p) -> IKResult:
     where = _fmt_p(p)
-    Y = _H - p[2]
+    Y = g.h - p[2]
     d = math.hypot(math.hypot(p[0], p[1]), Y)
     below = " It lies below the table top (z < 0)." if p[2] < 0 else ""
-    q, ep = nearest_position(p, q_ref)
-    x, y, z, _ = _fk_math(*q)
+    q, ep = nearest_position(g, p, q_ref)
+    x, y, z, _ = g.fk_math(*q)
     nearest = f"The best attempt goes to the nearest point the arm can reach, {_fmt_p((x, y, z))}."
     if ep <= tol_p:   # on the edge of the workspace: the nearest point is within tolerance
         return IKResult(np.array(q), True, ep, 0.0, 0, f"solved: closed form, the nearest "
                         f"point the arm can reach, {ep:.2g} m away", "analytic")
-    if d > MAX_REACH:
-        pointing = "" if ep <= d - MAX_REACH + 1e-6 else (
+    if d > g.max_reach:
+        pointing = "" if ep <= d - g.max_reach + 1e-6 else (
             "; the joint limits keep the stretched arm from pointing straight at it")
         reason = (f"{where} is out of reach by {_fmt_len(ep)}: it is {100 * d:.1f} cm from the "
-                  f"shoulder axis (z = {100 * _H:.1f} cm), and the stretched arm reaches "
-                  f"{100 * MAX_REACH:.1f} cm{pointing}. {nearest}{below}{_units_hint(p)}")
+                  f"shoulder axis (z = {100 * g.h:.1f} cm), and the stretched arm reaches "
+                  f"{100 * g.max_reach:.1f} cm{pointing}. {nearest}{below}{_units_hint(p)}")
         return IKResult(np.array(q), False, ep, 0.0, 0, reason, "analytic")
     trials = []   # (worst violation, q) over every branch and every interval of pitch
-    for q1, r, _ in _position_waists(p, q_ref, only_inside=False):
-        cs = _critical_pitches(r, Y)
+    for q1, r, _ in _position_waists(g, p, q_ref, only_inside=False):
+        cs = _critical_pitches(g, r, Y)
         pts = cs + [0.5 * (a + b) for a, b in zip(cs, cs[1:], strict=False)]
-        pts += [_S_LO + k * (_S_HI - _S_LO) / 64 for k in range(65)]
+        pts += [g.s_lo + k * (g.s_hi - g.s_lo) / 64 for k in range(65)]
         for s in pts:
             for elbow in (1, -1):
-                q2, q3, q4, c = _planar(r, Y, s, elbow)
+                q2, q3, q4, c = _planar(g, r, Y, s, elbow)
                 qt = (q1, q2, q3, q4, q_ref[4])
-                trials.append((max(abs(c) - 1.0, 0.0), _total_violation(qt), qt))
+                trials.append((max(abs(c) - 1.0, 0.0), _total_violation(g, qt), qt))
     reachable = [t for t in trials if t[0] <= _C_TOL]
     if not reachable:
         blocked = "the arm cannot put its gripper centre there at any pitch"
@@ -252,9 +241,9 @@ def _position_failure(p, q_ref, s_ref, tol_p) -> IKResult:
     else:
         _, _, qt = min(reachable, key=lambda t: t[1])
         blocked = (f"it cannot be reached within the joint limits at any pitch: the closest "
-                   f"configuration needs {_limit_words(qt)}")
+                   f"configuration needs {_limit_words(g, qt)}")
         hint = (" The waist stops 1e-5 rad short of ±180°, so a target straight behind the base "
                 "(y = 0, x < 0) can only be reached over the top; move it slightly off y = 0."
-                if _violation(0, qt[0]) > 0 else "")
+                if _violation(g, 0, qt[0]) > 0 else "")
     reason = f"{where} is out of reach by {_fmt_len(ep)}: {blocked}. {nearest}{below}{hint}"
     return IKResult(np.array(q), False, ep, 0.0, 0, reason, "analytic")

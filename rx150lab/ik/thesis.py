@@ -12,9 +12,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import arguments
-from ..kinematics import _fk_math
 from ..kinematics import jacobian as _jacobian
-from ..model import RX150
+from ..kinematics import planar_chain
+from ..model import RX150, ArmModel, check_model
 from ._rx150 import MAX_COORDINATE, parse_q0, tolerance
 from .result import IKResult
 
@@ -29,14 +29,18 @@ class _OutOfTime(Exception):
     pass
 
 
-def _rx150_position(q: np.ndarray) -> np.ndarray:
-    """Gripper-centre position by ``kinematics``' scalar FK (the objective needs no more)."""
-    return np.array(_fk_math(*q.tolist())[:3])
+def _model_position(model: ArmModel):
+    """(position, position and Jacobian) of the model's gripper centre, by ``kinematics``'
+    scalar FK and Jacobian (the objective needs no more)."""
+    fk_math = planar_chain(model).fk_math
 
+    def position(q: np.ndarray) -> np.ndarray:
+        return np.array(fk_math(*q.tolist())[:3])
 
-def _rx150_position_and_jacobian(q: np.ndarray):
-    """Gripper-centre position and its 3x5 Jacobian, from ``kinematics``."""
-    return _rx150_position(q), _jacobian(q)[:3]
+    def position_and_jacobian(q: np.ndarray):
+        return position(q), _jacobian(q, model)[:3]
+
+    return position, position_and_jacobian
 
 
 def thesis_slsqp(position: ArrayLike, q0: ArrayLike, Q: ArrayLike | None = None,
@@ -44,7 +48,7 @@ def thesis_slsqp(position: ArrayLike, q0: ArrayLike, Q: ArrayLike | None = None,
                  fk: Callable | None = None, jacobian: Callable | None = None,
                  lower: ArrayLike | None = None, upper: ArrayLike | None = None,
                  ftol: float = 1e-14, maxiter: int = 200, tol_position: float = 1e-4,
-                 time_limit: float = 10.0) -> IKResult:
+                 time_limit: float = 10.0, model: ArmModel = RX150) -> IKResult:
     """The thesis's IK by optimisation: minimise eᵀQe within the joint limits with SLSQP (the
     scipy counterpart of MATLAB's fmincon 'sqp'), e = p_target − p(q) in metres, started at q0
     (warm-start it with the previous solution along a trajectory, as the thesis did).
@@ -52,8 +56,9 @@ def thesis_slsqp(position: ArrayLike, q0: ArrayLike, Q: ArrayLike | None = None,
     ``regularization`` λ adds λ‖q − q0‖², the joint-space term the thesis proposed: it keeps
     successive solutions close (smooth, branch-stable paths) at the price of a small bias
     away from the exact target when λ is not small. ``gradient`` "analytic" (−2Jᵀ Q e + 2λ(q − q0))
-    or "fd" (finite differences, what fmincon does by default). Defaults: Q = I, the RX150's
-    position FK and limits; pass ``fk`` / ``jacobian`` callables (4x4 and 6xn) for another arm.
+    or "fd" (finite differences, what fmincon does by default). Defaults: Q = I, the position FK
+    and limits of ``model`` (the RX150, or another arm of its family); pass ``fk`` / ``jacobian``
+    callables (4x4 and 6xn) for an arm of another layout.
     Q must be a symmetric positive semi-definite 3x3. At most ``maxiter`` SLSQP iterations and
     ``time_limit`` seconds. Success: within the limits and ‖e‖ < ``tol_position``.
 
@@ -98,9 +103,10 @@ def thesis_slsqp(position: ArrayLike, q0: ArrayLike, Q: ArrayLike | None = None,
     maxiter = arguments.integer(maxiter, "maxiter", lo=1, hi=100_000)
     tol_position = tolerance(tol_position, "tol_position")
     time_limit = arguments.positive(time_limit, "time_limit")
+    model = check_model(model)
     if fk is None:
-        pos, pj = _rx150_position, _rx150_position_and_jacobian
-        lo_d, hi_d = RX150.lower, RX150.upper
+        pos, pj = _model_position(model)
+        lo_d, hi_d = model.lower, model.upper
     else:
         def pos(q):
             return arguments.real_array(fk(q), "fk(q)", (4, 4), hint="fk must return a 4x4 "

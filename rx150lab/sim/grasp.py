@@ -59,7 +59,7 @@ class Grasping:
         """The gripper centre's frame (ee_gripper_link) in the world, as the arm is now."""
         from ..kinematics import fk
 
-        T = fk(arm._q())
+        T = fk(arm._q(), arm.model)
         return T if arm._base_identity else arm._base_pose @ T
 
     def _box_in(self, arm: SimArm, block: Block) -> Box:

@@ -1,8 +1,8 @@
 """The servos of one arm share a body: time, gravity, the table and obstacles, a payload.
 
 ``SimArm`` ties six ``SimServo`` together. Its geometry comes from the arm's URDF chain
-(``body.ArmBody``: ``kinematics`` for the links, the model's gripper for the fingers), so the
-simulator, FK and IK share one source. It steps every servo together in small steps while
+(``rx150lab.body.ArmBody``: ``kinematics`` for the links, the model's gripper for the fingers),
+so the simulator, FK and IK share one source. It steps every servo together in small steps while
 anything moves, so that a move into the table, the arm's own base column or a world obstacle
 stops where the obstacle is (and, pushed on, trips Overload), and it loads each pitch joint with
 the gravity torque of the links beyond it and of what the gripper carries. In a ``World`` the
@@ -29,10 +29,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .. import arguments
+from ..body import ArmBody
 from ..kinematics import planar_points
 from ..model import RX150, ArmModel
 from ..units import RAD_PER_TICK
-from .body import ArmBody
 from .clock import as_clock
 from .motion import sign
 from .registers import ADDR_TORQUE
@@ -389,7 +389,7 @@ class SimArm:
         return self._gravity_torques(_angles(q, self.model.n_joints))
 
     def _gravity_torques(self, q) -> np.ndarray:
-        pts = planar_points(q)
+        pts = planar_points(q, self.model)
         g = pts["pitch"]
         rho = {"upper_arm": (pts["shoulder"][0], pts["elbow"][0]),
                "forearm": (pts["elbow"][0], pts["wrist"][0])}

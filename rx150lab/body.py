@@ -1,10 +1,14 @@
-"""Where an arm's parts are: its links, its gripper's fingers and its base column, for contacts.
+"""Where an arm's parts are: its links, its gripper's fingers and its base column.
 
-Everything comes from the arm's URDF chain (``kinematics.link_frames`` at the home pose gives the
-fixed offsets along the gripper; ``kinematics`` gives the pose of the gripper centre), plus the
-finger positions of ``model.gripper``: each finger slides along the gripper's y axis, its pad
-facing the other at the finger distance (15-37 mm) from the centre. What the URDF does not say
-is an estimate, named below: how tall a finger pad is and how wide the base column is.
+Two layers use it: the Arm's safety checks (``arm.safety``, above the servo bus: a move must keep
+every part clear of the table and the base) and the simulator (``sim.physics``, below it: the
+contacts that stop a simulated arm), so both see the same body. Everything comes from the arm's
+model: its URDF chain (``kinematics.link_frames`` at the home pose gives the fixed offsets along
+the gripper; ``kinematics.planar_chain`` of the model gives the pose of the gripper centre),
+plus the finger positions of ``model.gripper``: each finger slides along the gripper's y axis,
+its pad facing the other at the finger distance (15-37 mm) from the centre. What the URDF does
+not say is an estimate, named below: how tall a finger pad is and how wide the base column is.
+``arm_body(model)`` makes one ``ArmBody`` per model and keeps it.
 
 >>> import numpy as np
 >>> from rx150lab.model import RX150
@@ -25,10 +29,10 @@ import math
 
 import numpy as np
 
-from .. import kinematics
-from ..model import RX150, ArmModel
+from .kinematics import chain_lengths, link_frames, planar_chain
+from .model import RX150, ArmModel, check_model
 
-__all__ = ["ArmBody", "BodyPose", "FINGER_PAD_HALF_HEIGHT_M", "BASE_RADIUS_M"]
+__all__ = ["ArmBody", "BodyPose", "arm_body", "FINGER_PAD_HALF_HEIGHT_M", "BASE_RADIUS_M"]
 
 # The gripper's horn (radius r) pushes each finger through an arm (length L): Interbotix's
 # finger distance d(θ) = r·sin θ + sqrt(L² - r²·cos² θ) (model.GripperGeometry.finger_position),
@@ -104,10 +108,10 @@ class ArmBody:
     """The geometry of one arm model, precomputed from its URDF chain."""
 
     def __init__(self, model: ArmModel = RX150):
-        if not isinstance(model, ArmModel):
-            raise TypeError(f"model must be an ArmModel (rx150lab.model.RX150), got {model!r}")
-        self.model = model
-        frames = kinematics.link_frames(np.zeros(model.n_joints), model)
+        self.model = check_model(model)
+        #: the model's in-plane chain for one configuration (``kinematics.PlanarChain.plane``)
+        self._plane = planar_chain(model).plane
+        frames = link_frames(np.zeros(model.n_joints), model)
         names = model.link_names
         ee = frames[names.index("ee_gripper_link")][:3, 3]
 
@@ -115,7 +119,7 @@ class ArmBody:
             return float(np.linalg.norm(ee - frames[names.index(link)][:3, 3]))
 
         #: the in-plane chain (shoulder height, elbow offsets, forearm, wrist to gripper centre)
-        self.lengths = kinematics.chain_lengths(model)
+        self.lengths = chain_lengths(model)
         #: distances (m) back from the gripper centre, along the gripper's x axis
         self.wrist_back = behind_ee("wrist_link")
         self.fingers_back = behind_ee("fingers_link")
@@ -149,9 +153,8 @@ class ArmBody:
         """The arm's parts at joint angles ``q`` (5 floats, rad) with the fingers at
         ``finger_m`` from the centre, in the base frame."""
         q1, q2, q3, q4, q5 = q
-        h, ex, ez, lf, lt = self.lengths
-        r_el, z_el, r_wr, z_wr, r_ee, z_ee, cg, sg = kinematics._plane(q2, q3, q4, h, ex, ez,
-                                                                       lf, lt)
+        h = self.lengths[0]
+        r_el, z_el, r_wr, z_wr, r_ee, z_ee, cg, sg = self._plane(q2, q3, q4)
         c1, s1 = math.cos(q1), math.sin(q1)
         c5, s5 = math.cos(q5), math.sin(q5)
         ax = (c1 * cg, s1 * cg, -sg)
@@ -173,9 +176,7 @@ class ArmBody:
     def clear_of_table_and_base(self, q, table: bool = True, column: bool = True) -> bool:
         """A quick test in the arm's plane: True when no part can touch the table (base_link on
         it) or the base column at ``q``, whatever the fingers do; False means look closer."""
-        h, ex, ez, lf, lt = self.lengths
-        r_el, z_el, r_wr, z_wr, r_ee, z_ee, cg, sg = kinematics._plane(q[1], q[2], q[3], h, ex,
-                                                                       ez, lf, lt)
+        r_el, z_el, r_wr, z_wr, r_ee, z_ee, cg, sg = self._plane(q[1], q[2], q[3])
         fb, reach = self.fingers_back, self.pad_reach
         r_fl, z_fl = r_ee - fb * cg, z_ee + fb * sg
         if table and (z_el < 0.0 or z_wr < 0.0 or z_fl < reach):
@@ -239,6 +240,23 @@ class ArmBody:
 
 
 _PAD_NAMES = ("left finger", "right finger")
+
+_BODIES: dict[int, ArmBody] = {}
+
+
+def arm_body(model: ArmModel = RX150) -> ArmBody:
+    """The ``ArmBody`` of ``model``, made on first use and kept (one per model).
+
+    >>> arm_body() is arm_body(RX150), arm_body().base_height
+    (True, 0.10457)
+    """
+    body = _BODIES.get(id(model))
+    if body is None or body.model is not model:
+        body = ArmBody(model)
+        if len(_BODIES) >= 64:
+            _BODIES.clear()
+        _BODIES[id(model)] = body
+    return body
 
 
 def _segment_in_rect(a, b, half_width: float, height: float) -> bool:
