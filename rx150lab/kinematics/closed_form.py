@@ -8,16 +8,18 @@ the gripper about its own x axis. Hence
     R = Rz(q1) · Ry(q2 + q3 + q4) · Rx(q5)
 
 and the position is a planar 3-link chain (upper arm with its elbow offset, forearm, wrist to
-gripper centre) swung round by the waist. ``PlanarChain`` holds one model's lengths
-(``chain_lengths``, from its URDF joints), read once per model (``planar_chain`` keeps them),
-and writes the in-plane chain once for one configuration (``plane``, pure ``math``: one FK costs
-a few microseconds) and once for arrays (``plane_array``); ``fk``, ``jacobian``,
-``planar_points``, the IK, the arm's body and the simulator's gravity are built on those two.
+gripper centre) swung round by the waist. The in-plane chain is written once for one
+configuration (``plane``, pure ``math``: one FK costs a few microseconds) and once for arrays
+(``plane_array``), as closures over one model's lengths (``chain_lengths``, from its URDF
+joints); ``PlanarChain`` holds them, made once per model (``planar_chain`` keeps it), and
+``fk``, ``jacobian``, ``planar_points``, the IK, the arm's body and the simulator's gravity are
+built on those two.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,37 +56,13 @@ def chain_lengths(model: ArmModel = RX150) -> tuple[float, float, float, float, 
     return planar_chain(model).lengths
 
 
-@dataclass(frozen=True, eq=False)
-class PlanarChain:
-    """One arm's closed form: its model and the five lengths of its planar chain (m).
+def _closed_form(h: float, ex: float, ez: float, lf: float, lt: float):
+    """The closed form with these lengths, as functions of plain floats: (plane, plane_array,
+    fk_math, jacobian_math). Closures over the lengths: as fast as module constants, one set per
+    model (see ``PlanarChain``)."""
 
-    Made once per model by ``planar_chain``; ``plane`` and ``fk_math`` take plain floats and do
-    no checks (they are the inner loop of FK, IK, gravity and contacts), the module's public
-    functions check their input first.
-
-    >>> c = planar_chain(RX150)
-    >>> [round(v, 6) for v in c.plane(0.0, 0.0, 0.0)[4:6]]     # gripper centre (r, z) at home
-    [0.358575, 0.25457]
-    """
-
-    model: ArmModel
-    lengths: tuple[float, float, float, float, float]
-
-    @classmethod
-    def of(cls, model: ArmModel) -> PlanarChain:
-        """The chain of ``model`` (an arm of the Interbotix 5-DOF layout), checked."""
-        model = check_model(model)
-        if model.joint_names != _FAMILY:
-            raise ValueError(f"{model.name}'s joints are {model.joint_names}; the closed form "
-                             f"needs the Interbotix 5-DOF layout {_FAMILY}. For another arm "
-                             f"write its DH table and use kinematics.DHChain")
-        return cls(model, _chain_lengths(model.urdf_joints))
-
-    def plane(self, q2: float, q3: float, q4: float):
-        """The in-plane chain for one configuration, in ``math``: (r, z) of the elbow, wrist and
-        gripper centre, and cos/sin of the pitch q2 + q3 + q4. The one scalar copy of the
-        geometry."""
-        h, ex, ez, lf, lt = self.lengths
+    def plane(q2: float, q3: float, q4: float):
+        # the one scalar copy of the geometry
         c2, s2 = math.cos(q2), math.sin(q2)
         q23 = q2 + q3
         g = q23 + q4
@@ -93,9 +71,7 @@ class PlanarChain:
         r_wr, z_wr = r_el + lf * math.cos(q23), z_el - lf * math.sin(q23)
         return r_el, z_el, r_wr, z_wr, r_wr + lt * cg, z_wr - lt * sg, cg, sg
 
-    def plane_array(self, q2: np.ndarray, q3: np.ndarray, q4: np.ndarray):
-        """``plane`` for arrays of configurations (whole-array numpy)."""
-        h, ex, ez, lf, lt = self.lengths
+    def plane_array(q2: np.ndarray, q3: np.ndarray, q4: np.ndarray):
         c2, s2 = np.cos(q2), np.sin(q2)
         q23 = q2 + q3
         g = q23 + q4
@@ -104,24 +80,20 @@ class PlanarChain:
         r_wr, z_wr = r_el + lf * np.cos(q23), z_el - lf * np.sin(q23)
         return r_el, z_el, r_wr, z_wr, r_wr + lt * cg, z_wr - lt * sg, cg, sg
 
-    def fk_math(self, q1: float, q2: float, q3: float, q4: float, q5: float):
-        """Position and rotation (row-major 9-tuple) of ee_gripper_link for one configuration,
-        with ``math``: the scalar FK that ``fk`` and the IK's error checks share."""
-        r_el, z_el, r_wr, z_wr, r, z, cg, sg = self.plane(q2, q3, q4)
+    def fk_math(q1: float, q2: float, q3: float, q4: float, q5: float):
+        r_el, z_el, r_wr, z_wr, r, z, cg, sg = plane(q2, q3, q4)
         c1, s1 = math.cos(q1), math.sin(q1)
         c5, s5 = math.cos(q5), math.sin(q5)
         return r * c1, r * s1, z, (c1 * cg, c1 * sg * s5 - s1 * c5, c1 * sg * c5 + s1 * s5,
                                    s1 * cg, s1 * sg * s5 + c1 * c5, s1 * sg * c5 - c1 * s5,
                                    -sg, cg * s5, cg * c5)
 
-    def jacobian_math(self, q1: float, q2: float, q3: float, q4: float,
-                      _q5: float) -> np.ndarray:
-        """The (6, 5) Jacobian of one configuration in plain math (~10x faster than numpy)."""
+    def jacobian_math(q1: float, q2: float, q3: float, q4: float, _q5: float) -> np.ndarray:
         c1, s1 = math.cos(q1), math.sin(q1)
-        r_el, z_el, r_wr, z_wr, r_ee, z_ee, cg, sg = self.plane(q2, q3, q4)
+        r_el, z_el, r_wr, z_wr, r_ee, z_ee, cg, sg = plane(q2, q3, q4)
         # pitch joints turn about (-s1, c1, 0) through in-plane points (r_i, z_i): the gripper
         # centre moves by w x (p_ee - p_i) = ((z_ee - z_i) c1, (z_ee - z_i) s1, -(r_ee - r_i))
-        dz2, dr2 = z_ee - self.lengths[0], r_ee
+        dz2, dr2 = z_ee - h, r_ee
         dz3, dr3 = z_ee - z_el, r_ee - r_el
         dz4, dr4 = z_ee - z_wr, r_ee - r_wr
         # columns: waist, the three pitch joints, and roll (its axis runs through the gripper
@@ -133,6 +105,45 @@ class PlanarChain:
             dz4 * c1, dz4 * s1, -dr4, -s1, c1, 0.0,
             0.0, 0.0, 0.0, c1 * cg, s1 * cg, -sg,
         )).reshape(5, 6).T
+
+    return plane, plane_array, fk_math, jacobian_math
+
+
+@dataclass(frozen=True, eq=False)
+class PlanarChain:
+    """One arm's closed form: its model, the five lengths of its planar chain (m) and the
+    functions of plain floats built on them, made once per model by ``planar_chain``:
+
+    - ``plane(q2, q3, q4)``: (r, z) of the elbow, wrist and gripper centre in the arm's plane,
+      and cos/sin of the pitch q2 + q3 + q4 (``plane_array`` the same for numpy arrays);
+    - ``fk_math(q1, ..., q5)``: position and rotation (row-major 9-tuple) of ee_gripper_link;
+    - ``jacobian_math(q1, ..., q5)``: the (6, 5) geometric Jacobian.
+
+    They do no checks (they are the inner loop of FK, IK, gravity and contacts); the module's
+    public functions check their input first.
+
+    >>> c = planar_chain(RX150)
+    >>> [round(v, 6) for v in c.plane(0.0, 0.0, 0.0)[4:6]]     # gripper centre (r, z) at home
+    [0.358575, 0.25457]
+    """
+
+    model: ArmModel
+    lengths: tuple[float, float, float, float, float]
+    plane: Callable
+    plane_array: Callable
+    fk_math: Callable
+    jacobian_math: Callable
+
+    @classmethod
+    def of(cls, model: ArmModel) -> PlanarChain:
+        """The chain of ``model`` (an arm of the Interbotix 5-DOF layout), checked."""
+        model = check_model(model)
+        if model.joint_names != _FAMILY:
+            raise ValueError(f"{model.name}'s joints are {model.joint_names}; the closed form "
+                             f"needs the Interbotix 5-DOF layout {_FAMILY}. For another arm "
+                             f"write its DH table and use kinematics.DHChain")
+        lengths = _chain_lengths(model.urdf_joints)
+        return cls(model, lengths, *_closed_form(*lengths))
 
 
 _RX150_CHAIN = PlanarChain.of(RX150)
