@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _rx200 import RX200, RX200_M, RX200_S, poe
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
-from scipy.linalg import expm
 
 from rx150lab import ik
 from rx150lab.kinematics import (
@@ -30,7 +30,7 @@ from rx150lab.kinematics import (
     link_frames,
     planar_points,
 )
-from rx150lab.model import RX150, UrdfJoint, derived_kinematics
+from rx150lab.model import RX150, derived_kinematics
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -110,42 +110,6 @@ def test_no_module_but_the_model_writes_the_arm_lengths():
 
 
 # ---------------------------------------------------------------- a second arm: the ReactorX 200
-
-# rx200.urdf.xacro (Interbotix): the RX150's chain with a 20 cm upper arm and forearm
-_D = math.radians
-RX200_URDF = (
-    UrdfJoint("waist", "revolute", "base_link", "shoulder_link", (0, 0, 0.06566), (0, 0, 1),
-              -math.pi + 1e-5, math.pi - 1e-5, math.pi, 8),
-    UrdfJoint("shoulder", "revolute", "shoulder_link", "upper_arm_link", (0, 0, 0.03891),
-              (0, 1, 0), _D(-108), _D(113), 1.0, 18),
-    UrdfJoint("elbow", "revolute", "upper_arm_link", "forearm_link", (0.05, 0, 0.2), (0, 1, 0),
-              _D(-108), _D(93), math.pi, 13),
-    UrdfJoint("wrist_angle", "revolute", "forearm_link", "wrist_link", (0.2, 0, 0), (0, 1, 0),
-              _D(-100), _D(123), math.pi, 5),
-    UrdfJoint("wrist_rotate", "revolute", "wrist_link", "gripper_link", (0.065, 0, 0), (1, 0, 0),
-              -math.pi + 1e-5, math.pi - 1e-5, math.pi, 1),
-    UrdfJoint("ee_arm", "fixed", "gripper_link", "ee_arm_link", (0.043, 0, 0)),
-    UrdfJoint("gripper_bar", "fixed", "ee_arm_link", "gripper_bar_link", (0, 0, 0)),
-    UrdfJoint("ee_bar", "fixed", "gripper_bar_link", "fingers_link", (0.023, 0, 0)),
-    UrdfJoint("ee_gripper", "fixed", "fingers_link", "ee_gripper_link", (0.027575, 0, 0)),
-)
-RX200 = dataclasses.replace(RX150, name="rx200", urdf_joints=RX200_URDF,
-                            **derived_kinematics(RX200_URDF))
-# mr_descriptions.py, class rx200 (Interbotix): an independent check of the derivation
-RX200_M = np.array([[1, 0, 0, 0.408575], [0, 1, 0, 0], [0, 0, 1, 0.30457], [0, 0, 0, 1]])
-RX200_S = np.array([[0, 0, 1, 0, 0, 0], [0, 1, 0, -0.10457, 0, 0], [0, 1, 0, -0.30457, 0, 0.05],
-                    [0, 1, 0, -0.30457, 0, 0.25], [1, 0, 0, 0, 0.30457, 0]]).T
-
-
-def poe(M, S, q):
-    """Space-frame product of exponentials with scipy's matrix exponential (Modern Robotics'
-    FKinSpace rounds angles below 1e-6 rad, so it is not used with hypothesis's tiny angles)."""
-    T = np.eye(4)
-    for (wx, wy, wz, vx, vy, vz), qi in zip(S.T, q, strict=True):
-        X = np.array([[0, -wz, wy, vx], [wz, 0, -wx, vy], [-wy, wx, 0, vz], [0, 0, 0, 0]])
-        T = T @ expm(X * qi)
-    return T @ M
-
 
 def test_second_model_derives_interbotix_poe_numbers():
     assert chain_lengths(RX200) == (0.10457, 0.05, 0.2, 0.2, 0.158575)

@@ -600,7 +600,7 @@ class Arm(Teaching):
                                   f"...)), then move in x and z.")
             try:
                 traj = cartesian_line(self._commands, delta=delta, moving_time=mt,
-                                      wp_period=wp_period, check=False)
+                                      wp_period=wp_period, check=False, model=self.model)
             except CartesianPathError as exc:
                 raise IKFailed(f"the straight line cannot be followed: {exc}") from None
             self._check_stream(traj)

@@ -29,7 +29,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .. import arguments
-from ..body import ArmBody
+from ..body import arm_body as _body
 from ..kinematics import planar_points
 from ..model import RX150, ArmModel
 from ..units import RAD_PER_TICK
@@ -91,16 +91,6 @@ def _angles(q, n: int) -> list[float]:
     and sums of huge angles would overflow."""
     a = arguments.real_array(q, "q", (n,), f"{n} joint angles in rad")
     return (np.remainder(a + math.pi, 2 * math.pi) - math.pi).tolist()
-
-
-_BODIES: dict[int, ArmBody] = {}
-
-
-def _body(model: ArmModel) -> ArmBody:
-    body = _BODIES.get(id(model))
-    if body is None or body.model is not model:
-        body = _BODIES[id(model)] = ArmBody(model)
-    return body
 
 
 def _below_table(pose, base_pose: np.ndarray | None) -> str | None:

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 from .. import arguments
 from ..arguments import show
 from ..kinematics import fk, rotation_x, rotation_y, rotation_z
-from ..model import RX150
+from ..model import RX150, ArmModel, check_model
 from .checks import check_trajectory
 from .core import Trajectory
 from .errors import CartesianPathError, TrajectoryError
@@ -62,10 +62,10 @@ def _plane_pose(yaw: float, xzpr: np.ndarray) -> np.ndarray:
     return T_sy @ T_y
 
 
-def _joint_angles(value: ArrayLike, name: str) -> np.ndarray:
-    return arguments.real_array(value, name, (RX150.n_joints,),
-                                f"the RX150's {RX150.n_joints} joint angles (rad) of "
-                                f"{', '.join(RX150.joint_names)}", errors=TrajectoryError)
+def _joint_angles(value: ArrayLike, name: str, model: ArmModel) -> np.ndarray:
+    return arguments.real_array(value, name, (model.n_joints,),
+                                f"the {model.name.upper()}'s {model.n_joints} joint angles (rad) "
+                                f"of {', '.join(model.joint_names)}", errors=TrajectoryError)
 
 
 def _pose(value: ArrayLike, name: str) -> np.ndarray:
@@ -75,8 +75,8 @@ def _pose(value: ArrayLike, name: str) -> np.ndarray:
 
 def cartesian_waypoints(q_start: ArrayLike, delta: ArrayLike | None = None,
                         end: ArrayLike | None = None, moving_time: float = 2.0,
-                        wp_period: float = 0.05, time_scaling_method: str = "linear"
-                        ) -> tuple[np.ndarray, np.ndarray]:
+                        wp_period: float = 0.05, time_scaling_method: str = "linear",
+                        model: ArmModel = RX150) -> tuple[np.ndarray, np.ndarray]:
     """Times (K,) and gripper poses (K, 4, 4) along a straight line from the pose at ``q_start``.
 
     As in Interbotix's ``set_ee_cartesian_trajectory``, the move is expressed in the frame T_sy of
@@ -86,13 +86,15 @@ def cartesian_waypoints(q_start: ArrayLike, delta: ArrayLike | None = None,
     pitch and roll change in proportion. There are round(moving_time / wp_period) steps
     (Interbotix truncates and may end early; here the line takes exactly ``moving_time``), at
     most 10,000, and the path parameter follows ``time_scaling_method`` ("linear" as Interbotix,
-    or "cubic" / "quintic" to start and stop smoothly).
+    or "cubic" / "quintic" to start and stop smoothly). ``model`` is the arm whose FK gives the
+    start pose (the RX150 by default).
 
     >>> t, poses = cartesian_waypoints(RX150.home, delta=(0.0, 0.0, -0.05), moving_time=1.0)
     >>> len(t), np.round(poses[-1][:3, 3] - poses[0][:3, 3], 12)
     (21, array([ 0.  ,  0.  , -0.05]))
     """
-    q_start = _joint_angles(q_start, "q_start")
+    model = check_model(model)
+    q_start = _joint_angles(q_start, "q_start", model)
     if (delta is None) == (end is None):
         raise TrajectoryError("give exactly one of delta=(dx, dy, dz[, droll, dpitch, dyaw]) and "
                               "end=<4x4 pose>")
@@ -109,7 +111,7 @@ def cartesian_waypoints(q_start: ArrayLike, delta: ArrayLike | None = None,
     T_sy = np.eye(4)
     T_sy[:3, :3] = rotation_z(yaw)
     T_ys = np.linalg.inv(T_sy)
-    start = _in_plane(T_ys @ fk(q_start), "the start pose")
+    start = _in_plane(T_ys @ fk(q_start, model), "the start pose")
     if end is not None:
         step = _in_plane(T_ys @ _pose(end, "end"), "the end pose") - start
     else:
@@ -138,16 +140,17 @@ def cartesian_line(start: ArrayLike, delta: ArrayLike | None = None,
                    end: ArrayLike | None = None, moving_time: float = 2.0,
                    wp_period: float = 0.05, time_scaling_method: str = "linear",
                    q0: ArrayLike | None = None, solver: Callable | None = None,
-                   check: bool = True) -> Trajectory:
+                   check: bool = True, model: ArmModel = RX150) -> Trajectory:
     """Joint trajectory that moves the gripper along a straight line, solved by IK per waypoint.
 
     ``start`` is the joint angles (5,) the arm starts from, or a 4x4 gripper pose, solved first
     with ``solver(start, q0=q0)``. The waypoints are ``cartesian_waypoints(start angles, delta,
     end, moving_time, wp_period, time_scaling_method)``; each is solved with ``solver(target,
-    q0=previous solution)`` (``rx150lab.ik.solve`` by default), warm-started from the one before
-    so the arm keeps its branch. Between waypoints the joints follow a cubic through the
-    solutions with finite-difference velocities, at rest at both ends. With ``check`` the result
-    must pass ``check_trajectory`` (limits and speeds). A waypoint without a solution raises
+    q0=previous solution)`` (``rx150lab.ik.solve`` for ``model`` by default), warm-started from
+    the one before so the arm keeps its branch. Between waypoints the joints follow a cubic
+    through the solutions with finite-difference velocities, at rest at both ends. With
+    ``check`` the result must pass ``check_trajectory`` with ``model``'s limits and speeds.
+    ``model`` is the arm (the RX150 by default). A waypoint without a solution raises
     ``CartesianPathError`` naming it, its time and position, and the solver's reason.
 
     >>> traj = cartesian_line(RX150.home, delta=(-0.05, 0, -0.05), moving_time=1.0)
@@ -155,32 +158,41 @@ def cartesian_line(start: ArrayLike, delta: ArrayLike | None = None,
     >>> np.round(p[-1] - p[0], 9)
     array([-0.05,  0.  , -0.05])
     """
+    model = check_model(model)
     if solver is None:
-        from ..ik import solve as solver  # imported here: ik loads scipy, which most users skip
+        from functools import partial
+
+        from ..ik import solve  # imported here: ik loads scipy, which most users skip
+
+        solver = partial(solve, model=model)
     elif not callable(solver):
         raise TrajectoryError(f"solver = {show(solver)}: give a function (target, q0) -> result "
                               "with .q and .success, such as rx150lab.ik.solve, or None")
     if not isinstance(check, (bool, np.bool_)):
         raise TrajectoryError(f"check = {show(check)}: give True or False")
     if q0 is not None:
-        q0 = _joint_angles(q0, "q0")
+        q0 = _joint_angles(q0, "q0", model)
     shape = np.shape(start) if not isinstance(start, (str, bytes)) else ()
     if shape == (4, 4):
         start_pose = _pose(start, "start")
-        q_start = _solution(solver(start_pose, q0=q0), 0, 0, 0.0, start_pose)
+        q_start = _solution(solver(start_pose, q0=q0), 0, 0, 0.0, start_pose, model)
     else:
-        q_start = _joint_angles(start, "start")
+        q_start = _joint_angles(start, "start", model)
     t, poses = cartesian_waypoints(q_start, delta, end, moving_time, wp_period,
-                                   time_scaling_method)
+                                   time_scaling_method, model)
     qs = [q_start]
     for k in range(1, len(t)):
-        qs.append(_solution(solver(poses[k], q0=qs[-1]), k, len(t) - 1, float(t[k]), poses[k]))
+        qs.append(_solution(solver(poses[k], q0=qs[-1]), k, len(t) - 1, float(t[k]), poses[k],
+                            model))
     traj = polynomial_trajectory(np.array(qs), t, velocities="finite-difference", order=3,
                                  n=len(t))
-    return check_trajectory(traj) if check else traj
+    if not check:
+        return traj
+    return check_trajectory(traj, model.lower, model.upper, model.velocity_limits)
 
 
-def _solution(result: object, k: int, last: int, t: float, target: np.ndarray) -> np.ndarray:
+def _solution(result: object, k: int, last: int, t: float, target: np.ndarray,
+              model: ArmModel) -> np.ndarray:
     """The joint angles of a solver's result, or the CartesianPathError naming the waypoint."""
     if not hasattr(result, "success") or not hasattr(result, "q"):
         raise TrajectoryError(f"the solver returned {show(result)}: it must return a result "
@@ -191,9 +203,9 @@ def _solution(result: object, k: int, last: int, t: float, target: np.ndarray) -
         q = np.asarray(result.q, dtype=float)
     except (TypeError, ValueError):
         q = np.array([np.nan])
-    if q.shape != (RX150.n_joints,) or not np.isfinite(q).all():
+    if q.shape != (model.n_joints,) or not np.isfinite(q).all():
         raise TrajectoryError(f"the solver reported success with q = {show(result.q)}: it must "
-                              f"return {RX150.n_joints} finite joint angles (rad)")
+                              f"return {model.n_joints} finite joint angles (rad)")
     return q
 
 
