@@ -35,6 +35,7 @@ __all__ = [
     "check_model",
     "DHRow",
     "derived_kinematics",
+    "planar_lengths",
     "GripperGeometry",
     "UrdfJoint",
     "RX150",
@@ -133,10 +134,14 @@ def _ry(angle: float) -> np.ndarray:
     return np.array([[c, 0, s, 0], [0, 1, 0, 0], [-s, 0, c, 0], [0, 0, 0, 1]], dtype=float)
 
 
-def _chain_lengths(urdf_joints: Sequence[UrdfJoint]) -> tuple[float, float, float, float, float]:
+def planar_lengths(urdf_joints: Sequence[UrdfJoint]) -> tuple[float, float, float, float, float]:
     """(shoulder height, elbow offset x and z, forearm, wrist axis to gripper centre) in m, from
-    the URDF joint origins of an Interbotix 5-DOF arm (``kinematics.chain_lengths`` is the public
-    door to this)."""
+    the URDF joint origins of an Interbotix 5-DOF arm; a ValueError names what does not fit the
+    layout. ``kinematics.chain_lengths(model)`` gives them for a whole model.
+
+    >>> planar_lengths(RX150.urdf_joints)
+    (0.10457, 0.05, 0.15, 0.15, 0.158575)
+    """
     j = {u.name: u for u in urdf_joints}
     missing = [n for n in (*_LAYOUT, "ee_gripper") if n not in j]
     if missing:
@@ -196,12 +201,12 @@ def derived_kinematics(urdf_joints: Sequence[UrdfJoint]) -> dict:
         if not u.lower < u.upper:
             raise ValueError(f"joint {u.name!r}: lower limit {u.lower} must be below upper "
                              f"{u.upper}")
-    h, ex, ez, forearm, tool_len = _chain_lengths(joints)
+    h, ex, ez, forearm, tool_len = planar_lengths(joints)
     phi, l2 = math.atan2(ez, ex), math.hypot(ex, ez)
     p = np.zeros(3)
     screws = []
     for u in joints:
-        p = np.round(p + np.asarray(u.xyz, dtype=float), 12)   # as in _chain_lengths
+        p = np.round(p + np.asarray(u.xyz, dtype=float), 12)   # as in planar_lengths
         if u.type == "revolute":
             w = np.asarray(u.axis, dtype=float)
             screws.append(np.concatenate([w, -np.cross(w, p)]) + 0.0)
@@ -385,7 +390,7 @@ _URDF = (
 )
 
 _JOINTS = ("waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate")
-_H, _EX, _EZ, _LF, _LT = _chain_lengths(_URDF)
+_H, _EX, _EZ, _LF, _LT = planar_lengths(_URDF)
 #: φ = atan2(ez, ex) = atan2(0.15, 0.05): the angle of the upper arm's elbow offset (5 cm forward
 #: over 15 cm up), from the URDF's elbow origin.
 PHI = math.atan2(_EZ, _EX)

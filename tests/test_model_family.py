@@ -10,6 +10,7 @@ general URDF chain walk (``link_frames``, which knows nothing of the closed form
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -31,7 +32,7 @@ from rx150lab.kinematics import (
     planar_chain,
     planar_points,
 )
-from rx150lab.model import RX150
+from rx150lab.model import RX150, derived_kinematics
 from rx150lab.sim import ManualClock, SimArm, SimServo, configure_eeprom
 from rx150lab.trajectory import cartesian_line
 
@@ -85,6 +86,12 @@ def test_a_model_is_read_once_and_the_rx150_default_is_unchanged():
 
 
 def test_an_arm_of_another_layout_is_refused_with_the_way_out():
+    # a wrist 2 cm to the side of the arm's plane is not the family's layout: the closed form
+    # would ignore the offset, so the derivation refuses it and names the way out
+    joints = tuple(dataclasses.replace(j, xyz=(0.15, 0.02, 0.0)) if j.name == "wrist_angle"
+                   else j for j in RX200.urdf_joints)
+    with pytest.raises(ValueError, match=r"'wrist_angle' has origin .*y offset.*DHChain"):
+        derived_kinematics(joints)
     with pytest.raises(TypeError, match="ArmModel"):
         fk(np.zeros(5), model="rx200")
     with pytest.raises(TypeError, match="ArmModel"):

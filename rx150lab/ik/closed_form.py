@@ -49,16 +49,17 @@ def _planar(g: ArmGeometry, r: float, Y: float, s: float, elbow: int):
     +1 (up) or -1 (down). c is the cosine of the elbow's inner angle: outside [-1, 1] the wrist
     is out of the two-link arm's reach and the angles are those of the stretched / folded arm.
     """
-    wr = r - g.l4 * math.cos(s)
-    wY = Y - g.l4 * math.sin(s)
-    c = (wr * wr + wY * wY - g.l2 * g.l2 - g.l3 * g.l3) / (2.0 * g.l2 * g.l3)
+    l2, l3, l4, cphi, sphi = g.l2, g.l3, g.l4, g.cphi, g.sphi
+    wr = r - l4 * math.cos(s)
+    wY = Y - l4 * math.sin(s)
+    c = (wr * wr + wY * wY - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)
     cc = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)
     sgam = elbow * math.sqrt(1.0 - cc * cc)
     gam = math.atan2(sgam, cc)
-    A, B = g.l2 + g.l3 * cc, g.l3 * sgam
+    A, B = l2 + l3 * cc, l3 * sgam
     # q2 = angle(w) - angle(A + iB) + φ, as one atan2 so it lands in (-π, π]
     ux, uy = wr * A + wY * B, wY * A - wr * B
-    q2 = math.atan2(uy * g.cphi + ux * g.sphi, ux * g.cphi - uy * g.sphi)
+    q2 = math.atan2(uy * cphi + ux * sphi, ux * cphi - uy * sphi)
     q3 = gam - g.phi
     return q2, q3, s - q2 - q3, c
 

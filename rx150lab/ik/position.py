@@ -85,9 +85,10 @@ def _feasible(g: ArmGeometry, r, Y, s, elbow):
     q2, q3, q4, c = _planar(g, r, Y, s, elbow)
     if abs(c) > 1.0 + _C_TOL:
         return None
-    if not (g.lo[1] - _LIMIT_TOL <= q2 <= g.hi[1] + _LIMIT_TOL
-            and g.lo[2] - _LIMIT_TOL <= q3 <= g.hi[2] + _LIMIT_TOL
-            and g.lo[3] - _LIMIT_TOL <= q4 <= g.hi[3] + _LIMIT_TOL):
+    lo, hi = g.lo, g.hi
+    if not (lo[1] - _LIMIT_TOL <= q2 <= hi[1] + _LIMIT_TOL
+            and lo[2] - _LIMIT_TOL <= q3 <= hi[2] + _LIMIT_TOL
+            and lo[3] - _LIMIT_TOL <= q4 <= hi[3] + _LIMIT_TOL):
         return None
     return q2, q3, q4
 

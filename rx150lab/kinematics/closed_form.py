@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from .. import arguments
 from ..arguments import MAX_JOINT_ANGLE, bounded_angles
-from ..model import RX150, ArmModel, _chain_lengths, check_model
+from ..model import RX150, ArmModel, check_model, planar_lengths
 
 __all__ = [
     "PlanarChain",
@@ -142,7 +142,7 @@ class PlanarChain:
             raise ValueError(f"{model.name}'s joints are {model.joint_names}; the closed form "
                              f"needs the Interbotix 5-DOF layout {_FAMILY}. For another arm "
                              f"write its DH table and use kinematics.DHChain")
-        lengths = _chain_lengths(model.urdf_joints)
+        lengths = planar_lengths(model.urdf_joints)
         return cls(model, lengths, *_closed_form(*lengths))
 
 
