@@ -152,13 +152,14 @@ def test_fk_and_jacobian_answer_or_name_q(q):
 
 
 @SETTINGS
-@given(q=hostile([(5,), (4,), (3,)]), lengths=st.one_of(st.none(), hostile([(5,), (4,)])))
-def test_planar_points_answer_or_name_the_argument(q, lengths):
-    out, ok = call(kinematics.planar_points, q, lengths)
+@given(q=hostile([(5,), (4,), (3,)]),
+       model=st.one_of(st.just(RX150), st.none(), hostile([(5,), (4,)])))
+def test_planar_points_answer_or_name_the_argument(q, model):
+    out, ok = call(kinematics.planar_points, q, model)
     if ok:
         assert all(np.all(np.isfinite(v)) for v in out.values())
     else:
-        assert "q" in str(out) or "lengths" in str(out)
+        assert "q" in str(out) or "model must be an rx150lab.model.ArmModel" in str(out)
 
 
 @pytest.mark.parametrize("q, bad", [([0.0, 1.7e308, 1.7e308, 0.0, 0.0], 1),   # sums to inf
