@@ -40,6 +40,7 @@ __all__ = [
 ]
 
 _Q_WHAT = "the 5 joint angles (waist, shoulder, elbow, wrist_angle, wrist_rotate) in rad"
+_Q_HINT = "q holds the 5 joint angles (waist, shoulder, elbow, wrist_angle, wrist_rotate) in rad"
 _FAMILY = ("waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate")
 
 
@@ -201,8 +202,6 @@ def planar_points(q: ArrayLike, model: ArmModel = RX150) -> dict[str, tuple[floa
     return {"shoulder": (0.0, chain.lengths[0]), "elbow": (r_el, z_el), "wrist": (r_wr, z_wr),
             "ee": (r_ee, z_ee), "pitch": q2 + q3 + q4}
 
-
-_Q_HINT = "q holds the 5 joint angles (waist, shoulder, elbow, wrist_angle, wrist_rotate) in rad"
 
 
 def _joint_vector(q):
