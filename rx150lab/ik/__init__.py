@@ -48,7 +48,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import arguments
-from ..model import RX150, ArmModel
+from ..model import RX150, ArmModel, check_model
 from ._rx150 import MAX_REACH, geometry, parse_q0, parse_target, tolerance
 from .closed_form import _solve_pose, analytic, analytic_batch
 from .damped_least_squares import NUMERIC_OPTIONS, numeric
@@ -133,8 +133,8 @@ def solve(target: ArrayLike, q0: ArrayLike | None = None, method: str = "auto", 
                          "target[:3, 3] or use method='auto'")
     if "tol_orientation" in tols:
         raise TypeError("method='slsqp' solves positions only: tol_orientation does not apply")
-    return thesis_slsqp(target, q0=model.home if q0 is None else q0, model=model, **tols,
-                        **options)
+    return thesis_slsqp(target, q0=check_model(model).home if q0 is None else q0, model=model,
+                        **tols, **options)
 
 
 def solve_path(targets: Iterable, q0: ArrayLike | None = None, method: str = "auto", *,

@@ -13,10 +13,10 @@ One job per module, each depending only on the ones before it:
 - ``motion``: a servo over time: its move (``rx150lab.servo_profile``), stops, watchdog,
   overload, and the live registers it measures
 - ``servo``: ``SimServo``, what a write or an instruction does to its registers
-- ``body``: where an arm's links, finger pads and base column are, from its URDF chain
 - ``blocks``: ``Block``, cubes with a pose, and the box geometry contacts need
-- ``physics``: ``SimArm``, six servos sharing a body: gravity, contacts (table, base, blocks,
-  held blocks), a gripper that stops on a block, a hand moving a torque-off arm
+- ``physics``: ``SimArm``, six servos sharing a body (``rx150lab.body``, which the Arm's safety
+  checks use too): gravity, contacts (table, base, blocks, held blocks), a gripper that stops on
+  a block, a hand moving a torque-off arm
 - ``wire``: ``SimBus``, packets in and status out, duplicate IDs garbling each other
 - ``eeprom``: an arm's EEPROM in a JSON file, validated and written atomically
 - ``rx150``: ``simulated_rx150``, the factory RX150 as the Interbotix driver leaves it
