@@ -32,8 +32,10 @@ from . import arguments
 
 __all__ = [
     "ArmModel",
+    "check_model",
     "DHRow",
     "derived_kinematics",
+    "planar_lengths",
     "GripperGeometry",
     "UrdfJoint",
     "RX150",
@@ -132,10 +134,14 @@ def _ry(angle: float) -> np.ndarray:
     return np.array([[c, 0, s, 0], [0, 1, 0, 0], [-s, 0, c, 0], [0, 0, 0, 1]], dtype=float)
 
 
-def _chain_lengths(urdf_joints: Sequence[UrdfJoint]) -> tuple[float, float, float, float, float]:
+def planar_lengths(urdf_joints: Sequence[UrdfJoint]) -> tuple[float, float, float, float, float]:
     """(shoulder height, elbow offset x and z, forearm, wrist axis to gripper centre) in m, from
-    the URDF joint origins of an Interbotix 5-DOF arm (``kinematics.chain_lengths`` is the public
-    door to this)."""
+    the URDF joint origins of an Interbotix 5-DOF arm; a ValueError names what does not fit the
+    layout. ``kinematics.chain_lengths(model)`` gives them for a whole model.
+
+    >>> planar_lengths(RX150.urdf_joints)
+    (0.10457, 0.05, 0.15, 0.15, 0.158575)
+    """
     j = {u.name: u for u in urdf_joints}
     missing = [n for n in (*_LAYOUT, "ee_gripper") if n not in j]
     if missing:
@@ -147,12 +153,22 @@ def _chain_lengths(urdf_joints: Sequence[UrdfJoint]) -> tuple[float, float, floa
         if tuple(float(v) for v in j[name].axis) != axis:
             raise ValueError(f"joint {name!r} turns about {j[name].axis}, not {axis}: not the "
                              f"Interbotix 5-DOF layout; use kinematics.DHChain with its DH table")
+    # the closed form reads only these offsets; any other would move a joint off the arm's plane
+    # or its axis, which the planar chain does not model
+    read = {"waist": (2,), "shoulder": (2,), "elbow": (0, 2), "wrist_angle": (0,)}
+    after = urdf_joints[list(urdf_joints).index(j["wrist_rotate"]):]
+    for u in (*(j[n] for n in read), *after):
+        if u.name != "wrist_rotate" and u.type != "fixed" and u.name not in read:
+            continue
+        off = [k for k in range(3) if k not in read.get(u.name, (0,)) and u.xyz[k] != 0]
+        if off:
+            raise ValueError(f"joint {u.name!r} has origin {u.xyz}: its {'xyz'[off[0]]} offset "
+                             f"is not that of the Interbotix 5-DOF layout (every offset along "
+                             f"the arm's plane); use kinematics.DHChain with its DH table")
     h = j["waist"].xyz[2] + j["shoulder"].xyz[2]
     ex, ez = j["elbow"].xyz[0], j["elbow"].xyz[2]
     forearm = j["wrist_angle"].xyz[0]
-    after = [u for u in urdf_joints[list(urdf_joints).index(j["wrist_rotate"]):]
-             if u.name == "wrist_rotate" or u.type == "fixed"]
-    tool = sum(u.xyz[0] for u in after)
+    tool = sum(u.xyz[0] for u in after if u.name == "wrist_rotate" or u.type == "fixed")
     # sums of the URDF's decimal offsets, rounded to 1e-12 m so 0.06566 + 0.03891 is 0.10457
     return tuple(round(float(v), 12) for v in (h, ex, ez, forearm, tool))
 
@@ -185,12 +201,12 @@ def derived_kinematics(urdf_joints: Sequence[UrdfJoint]) -> dict:
         if not u.lower < u.upper:
             raise ValueError(f"joint {u.name!r}: lower limit {u.lower} must be below upper "
                              f"{u.upper}")
-    h, ex, ez, forearm, tool_len = _chain_lengths(joints)
+    h, ex, ez, forearm, tool_len = planar_lengths(joints)
     phi, l2 = math.atan2(ez, ex), math.hypot(ex, ez)
     p = np.zeros(3)
     screws = []
     for u in joints:
-        p = np.round(p + np.asarray(u.xyz, dtype=float), 12)   # as in _chain_lengths
+        p = np.round(p + np.asarray(u.xyz, dtype=float), 12)   # as in planar_lengths
         if u.type == "revolute":
             w = np.asarray(u.axis, dtype=float)
             screws.append(np.concatenate([w, -np.cross(w, p)]) + 0.0)
@@ -342,6 +358,20 @@ class ArmModel:
         return bool(ok) if qa.ndim == 1 else ok
 
 
+def check_model(model: object, name: str = "model") -> ArmModel:
+    """``model`` if it is an ``ArmModel``, else a TypeError that says what to pass.
+
+    >>> check_model("rx150")
+    Traceback (most recent call last):
+    ...
+    TypeError: model must be an rx150lab.model.ArmModel such as RX150; got 'rx150'
+    """
+    if not isinstance(model, ArmModel):
+        raise TypeError(f"{name} must be an rx150lab.model.ArmModel such as RX150; got "
+                        f"{arguments.show(model)}")
+    return model
+
+
 _URDF = (
     UrdfJoint("waist", "revolute", "base_link", "shoulder_link", (0, 0, 0.06566), (0, 0, 1),
               -math.pi + 1e-5, math.pi - 1e-5, math.pi, 8),
@@ -360,7 +390,7 @@ _URDF = (
 )
 
 _JOINTS = ("waist", "shoulder", "elbow", "wrist_angle", "wrist_rotate")
-_H, _EX, _EZ, _LF, _LT = _chain_lengths(_URDF)
+_H, _EX, _EZ, _LF, _LT = planar_lengths(_URDF)
 #: φ = atan2(ez, ex) = atan2(0.15, 0.05): the angle of the upper arm's elbow offset (5 cm forward
 #: over 15 cm up), from the URDF's elbow origin.
 PHI = math.atan2(_EZ, _EX)

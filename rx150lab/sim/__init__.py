@@ -13,10 +13,10 @@ One job per module, each depending only on the ones before it:
 - ``motion``: a servo over time: its move (``rx150lab.servo_profile``), stops, watchdog,
   overload, and the live registers it measures
 - ``servo``: ``SimServo``, what a write or an instruction does to its registers
-- ``body``: where an arm's links, finger pads and base column are, from its URDF chain
 - ``blocks``: ``Block``, cubes with a pose, and the box geometry contacts need
-- ``physics``: ``SimArm``, six servos sharing a body: gravity, contacts (table, base, blocks,
-  held blocks), a gripper that stops on a block, a hand moving a torque-off arm
+- ``physics``: ``SimArm``, six servos sharing a body (``rx150lab.body``, which the Arm's safety
+  checks use too): gravity, contacts (table, base, blocks, held blocks), a gripper that stops on
+  a block, a hand moving a torque-off arm
 - ``wire``: ``SimBus``, packets in and status out, duplicate IDs garbling each other
 - ``eeprom``: an arm's EEPROM in a JSON file, validated and written atomically
 - ``rx150``: ``simulated_rx150``, the factory RX150 as the Interbotix driver leaves it
@@ -47,7 +47,7 @@ from importlib import import_module
 
 from ..servo_profile import Motion, plan_move, plan_velocity
 from .blocks import Block
-from .body import ArmBody
+from ..body import ArmBody
 from .clock import MAX_SPEED, MIN_SPEED, ManualClock, WallClock
 from .eeprom import EepromFile, EepromFileError
 from .physics import LINK_MASSES_KG, MAX_PAYLOAD_KG, SUBSTEP_S, SimArm, table_collision

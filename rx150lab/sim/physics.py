@@ -1,8 +1,8 @@
 """The servos of one arm share a body: time, gravity, the table and obstacles, a payload.
 
 ``SimArm`` ties six ``SimServo`` together. Its geometry comes from the arm's URDF chain
-(``body.ArmBody``: ``kinematics`` for the links, the model's gripper for the fingers), so the
-simulator, FK and IK share one source. It steps every servo together in small steps while
+(``rx150lab.body.ArmBody``: ``kinematics`` for the links, the model's gripper for the fingers),
+so the simulator, FK and IK share one source. It steps every servo together in small steps while
 anything moves, so that a move into the table, the arm's own base column or a world obstacle
 stops where the obstacle is (and, pushed on, trips Overload), and it loads each pitch joint with
 the gravity torque of the links beyond it and of what the gripper carries. In a ``World`` the
@@ -29,11 +29,12 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from .. import arguments
+from ..body import ArmBody
+from ..body import arm_body as _body
 from ..kinematics import fk, planar_points
 from ..model import RX150, ArmModel
 from ..units import RAD_PER_TICK
 from ..world_state import ArmSnapshot, event_copy
-from .body import ArmBody
 from .clock import as_clock
 from .motion import sign
 from .servo import SimServo
@@ -91,16 +92,6 @@ def _angles(q, n: int) -> list[float]:
     and sums of huge angles would overflow."""
     a = arguments.real_array(q, "q", (n,), f"{n} joint angles in rad")
     return (np.remainder(a + math.pi, 2 * math.pi) - math.pi).tolist()
-
-
-_BODIES: dict[int, ArmBody] = {}
-
-
-def _body(model: ArmModel) -> ArmBody:
-    body = _BODIES.get(id(model))
-    if body is None or body.model is not model:
-        body = _BODIES[id(model)] = ArmBody(model)
-    return body
 
 
 def _below_table(body: ArmBody, pose, base_pose: np.ndarray | None) -> str | None:
@@ -327,7 +318,7 @@ class SimArm:
     def gripper_frame(self) -> np.ndarray:
         """The gripper centre's frame (ee_gripper_link, 4x4) in the world, as the arm stands
         (no clock step: the world calls it inside the arm's own steps)."""
-        T = fk(self.joints_now())
+        T = fk(self.joints_now(), model=self.model)
         return T if self._base_identity else self._base_pose @ T
 
     def move_by_hand(self, q) -> None:
@@ -415,7 +406,7 @@ class SimArm:
         return self._gravity_torques(_angles(q, self.model.n_joints))
 
     def _gravity_torques(self, q) -> np.ndarray:
-        pts = planar_points(q)
+        pts = planar_points(q, self.model)
         g = pts["pitch"]
         rho = {"upper_arm": (pts["shoulder"][0], pts["elbow"][0]),
                "forearm": (pts["elbow"][0], pts["wrist"][0])}
