@@ -39,7 +39,8 @@ import os
 import sys
 import weakref
 
-from .arm import Arm, Gripper
+from . import arguments
+from .arm import Arm, Drive, Gripper
 from .model import RX150
 
 __all__ = ["InterbotixManipulatorXS", "InterbotixRobotXSCore", "robot_startup",
@@ -93,45 +94,49 @@ class _Node:
 
 class InterbotixRobotXSCore:
     """``bot.core`` (ROS 1: ``bot.dxl``): torque and reboot by "group" ("arm", "all") or
-    "single" (a joint name), as the driver's services do."""
+    "single" (a joint name), as the driver's services do. Like Interbotix's core it stands on
+    the part that owns the bus: the arm's ``Drive`` (``arm.drive``)."""
 
     def __init__(self, arm: Arm):
-        self._arm = arm
+        if not isinstance(arm, Arm):
+            raise TypeError(f"arm must be an rx150lab Arm, not {arguments.show(arm)}")
+        self.drive: Drive = arm.drive
 
     def _ids(self, cmd_type: str, name: str) -> list[int]:
-        arm = self._arm
+        drive = self.drive
         if cmd_type == "group":
             if name == "arm":
-                return list(arm.joint_ids)
+                return list(drive.joint_ids)
             if name == "all":
-                return list(arm.all_ids)
+                return list(drive.all_ids)
             raise ValueError(f"group {name!r}: the RX150's groups are 'arm' and 'all'")
         if cmd_type == "single":
-            if name not in arm.ids:
-                raise ValueError(f"{name!r} is not an RX150 joint: {', '.join(arm.ids)}")
-            return [arm.ids[name]]
+            if name not in drive.ids:
+                raise ValueError(f"{name!r} is not an RX150 joint: {', '.join(drive.ids)}")
+            return [drive.ids[name]]
         raise ValueError(f"cmd_type {cmd_type!r}: give 'group' or 'single'")
 
     def robot_torque_enable(self, cmd_type: str, name: str, enable: bool) -> None:
         """Torque on or off for a group or one joint (on: it holds where it is)."""
-        arm, ids = self._arm, self._ids(cmd_type, name)
-        if set(ids) >= set(arm.all_ids) or ids == list(arm.joint_ids):
-            (arm.torque_on if enable else arm.torque_off)()
-            return
-        with arm._faults():
-            (arm.bus.torque_on if enable else arm.bus.torque_off)(ids)
+        drive, ids = self.drive, self._ids(cmd_type, name)
+        with drive.faults():
+            if set(ids) >= set(drive.all_ids) or ids == list(drive.joint_ids):
+                (drive.torque_on if enable else drive.torque_off)()
+                return
+            (drive.bus.torque_on if enable else drive.bus.torque_off)(ids)
 
     def robot_reboot_motors(self, cmd_type: str, name: str, enable: bool,
                             smart_reboot: bool = False) -> None:
         """Reboot a group or one joint's servo (only tripped ones with ``smart_reboot``),
         torque back on afterwards if ``enable``."""
-        arm = self._arm
-        for sid in self._ids(cmd_type, name):
-            if smart_reboot and not arm.bus.hardware_error_status(sid):
-                continue
-            arm.reboot(sid)
-        if enable and not arm._torque:
-            arm.torque_on()
+        drive = self.drive
+        with drive.faults():
+            for sid in self._ids(cmd_type, name):
+                if smart_reboot and not drive.bus.hardware_error_status(sid):
+                    continue
+                drive.reboot(sid)
+            if enable and not drive.torque_enabled:
+                drive.torque_on()
 
 
 class InterbotixManipulatorXS:

@@ -400,18 +400,19 @@ def test_an_overload_stops_the_arm_names_the_servo_and_reboot_recovers():
 
 
 def test_a_move_that_never_ends_times_out_in_servo_time(arm, capsys, monkeypatch):
-    real_poll = arm._poll
+    real_poll = arm.drive.poll_motion
 
     def stuck(with_gripper):
         regs = real_poll(with_gripper)
         regs["moving"] = np.ones_like(regs["moving"])
         return regs
 
-    monkeypatch.setattr(arm, "_poll", stuck)
-    t0 = arm._clock.now()
+    monkeypatch.setattr(arm.drive, "poll_motion", stuck)
+    clock = arm.drive.clock
+    t0 = clock.now()
     assert arm.set_single_joint_position("waist", 0.2, moving_time=1.0) is False
     assert "was still moving" in capsys.readouterr().err
-    assert 2.0 <= arm._clock.now() - t0 < 2.2      # 1 s planned + the 1 s margin
+    assert 2.0 <= clock.now() - t0 < 2.2      # 1 s planned + the 1 s margin
     arm.strict = True
     with pytest.raises(MoveTimeout):
         arm.set_single_joint_position("waist", 0.0, moving_time=1.0)

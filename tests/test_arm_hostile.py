@@ -116,7 +116,7 @@ def test_hostile_arguments_work_or_say_why_and_reach_no_servo(rig, name, value, 
             assert capsys.readouterr().err, f"{name}({value!r}) refused silently"
             assert spy.writes() == [] or name in ("follow",)
     _servo_state_is_sane(arm, sim)
-    if not arm._torque:
+    if not arm.drive.torque_enabled:
         arm.torque_on()
 
 

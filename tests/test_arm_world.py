@@ -85,14 +85,15 @@ def test_pushed_fingers_are_looked_at_before_they_can_reach_their_limit(pwm, ope
     # start somewhere along the travel (getting there from the other side), then push on
     target = lo + 0.001 + start * (hi - lo - 0.002)
     side = 1 if opening else -1          # +1: push open, coming from the closed side
-    g._push(-side, 0.0)
+    push = {1: g.release, -1: g.grasp}
+    push[-side](0.0)
     for _ in range(2000):
         if (g.finger_position - target) * side <= 0:
             break
         clock.advance(0.001)
-    g._push(side, 0.0)
+    push[side](0.0)
     horn = arm.bus.read(6, "present_position", si=True)
-    due = g._guard(horn)          # still short of the limit: it keeps pushing
+    due = g.guard(horn)           # still short of the limit: it keeps pushing
     clock.advance(due)
     f = g.finger_position
     limit_m = hi - 2e-4 if opening else lo + 2e-4

@@ -82,7 +82,7 @@ def test_the_facade_has_interbotixs_objects_and_names(bot):
 
 def test_core_torque_and_reboot_by_group_and_joint(bot):
     bot.core.robot_torque_enable("group", "arm", False)
-    assert not bot.arm._torque
+    assert not bot.arm.drive.torque_enabled
     bot.core.robot_torque_enable("group", "all", True)
     assert bot.arm.go_to_home_pose()
     bot.core.robot_torque_enable("single", "gripper", False)

@@ -3,12 +3,16 @@ drives the real arm with the same code.
 
 One job per module:
 
-- ``core``: ``Arm``: startup, joint and end-effector moves (Interbotix's names, arguments,
-  defaults and return values), waiting in servo time, torque, reboot, leaving the arm safe;
+- ``core``: ``Arm``: Interbotix's names, arguments, defaults and return values, as thin methods
+  over the parts below (composed as Interbotix's robot is: one core owns the bus, the arm and
+  gripper interfaces stand beside it); a refused move printed or raised; leaving the arm safe;
+- ``drive``: ``Drive``, the one owner of the bus: servo IDs, limits, torque, reboot, profiles
+  (seconds to the registers' ms once), checked goals, waits and pauses in servo time, faults
+  worded for the arm;
 - ``connect``: ports, the simulated world, servo IDs, and the startup Interbotix's driver does;
 - ``safety``: the checks before anything is sent: joint limits, speeds, the table and the base;
-- ``gripper``: ``Gripper``, the servo in PWM mode as Interbotix drives it;
-- ``teach``: ``record``, ``replay`` and leader-follower (``follow``);
+- ``gripper``: ``Gripper``, the servo in PWM mode as Interbotix drives it, on the Drive;
+- ``teach``: ``Teaching``, on the Drive: ``record``, ``replay`` and leader-follower (``follow``);
 - ``timing``: servo time from the Realtime Tick register, and pausing at any simulator speed;
 - ``errors``: ``MoveRefused`` and its kinds, raised with ``strict=True``.
 
@@ -26,6 +30,7 @@ from __future__ import annotations
 
 from .connect import SECOND_ARM_IDS
 from .core import ON_EXIT, Arm, GroupInfo
+from .drive import Drive
 from .errors import (
     ArmError,
     CollisionError,
@@ -41,7 +46,7 @@ from .gripper import Gripper
 from .teach import FollowStats, follow
 
 __all__ = [
-    "Arm", "Gripper", "GroupInfo", "FollowStats", "follow", "SECOND_ARM_IDS", "ON_EXIT",
+    "Arm", "Drive", "Gripper", "GroupInfo", "FollowStats", "follow", "SECOND_ARM_IDS", "ON_EXIT",
     "ArmError", "MoveRefused", "JointLimitError", "SpeedLimitError", "CollisionError",
     "IKFailed", "MoveTimeout", "ServoClockStopped", "WrongServoModel",
 ]

@@ -2,7 +2,7 @@
 and the startup the Interbotix driver does (models checked, modes and profile type set, torque
 on).
 
-What the driver does at startup, and so the Arm (``Arm._start``):
+What the driver does at startup, and so the Arm (``Drive.start``):
 
 1. ping every ID and check its model (XM430-W350 at waist/shoulder/elbow, XL430-W250 at the
    wrist and gripper): a missing servo is the bus's ``ServoNotResponding``, a garbled reply
@@ -36,7 +36,8 @@ from ..model import ArmModel
 from .errors import WrongServoModel
 from .safety import Limits
 
-__all__ = ["parse_ids", "SECOND_ARM_IDS", "MAX_SPEED_WORDS", "open_bus", "start"]
+__all__ = ["parse_ids", "SECOND_ARM_IDS", "MAX_SPEED_WORDS", "check_speed", "open_bus", "re_id",
+           "check_servos", "configure_eeprom", "read_limits"]
 
 #: Where lab 05 puts the second arm's servos: IDs 11-16 (re-IDed with ``rx150lab set-id``).
 SECOND_ARM_IDS = {"waist": 11, "shoulder": 12, "elbow": 13, "wrist_angle": 14,
@@ -96,7 +97,7 @@ def check_speed(speed, clock) -> float:
     return s
 
 
-def open_bus(arm, port, speed: float, clock, baud_rate: int, ids: dict[str, int],
+def open_bus(model: ArmModel, port, speed: float, clock, baud_rate: int, ids: dict[str, int],
              base_pose) -> tuple[ServoBus, bool, object, object]:
     """(bus, whether the Arm owns it, the world or None, the clock its waits use)."""
     if isinstance(port, str) and port == "sim":
@@ -108,8 +109,8 @@ def open_bus(arm, port, speed: float, clock, baud_rate: int, ids: dict[str, int]
             clock = ManualClock()
         world, sim_bus, clock = _make_world(speed, clock, base_pose)
         bus = ServoBus(open_port("sim", baud_rate, bus=sim_bus), baud_rate)
-        if ids != dict(arm.model.servo_ids):
-            re_id(bus, ids, arm.model)
+        if ids != dict(model.servo_ids):
+            re_id(bus, ids, model)
         return bus, True, world, clock
     if speed != 1.0:
         raise ArgumentError(f"speed={speed:g}: {port!r} is not the simulator, and real servos "
@@ -152,13 +153,8 @@ def re_id(bus: ServoBus, ids: dict[str, int], model: ArmModel) -> None:
         bus.set_id(spare[name], ids[name])
 
 
-def _note(message: str) -> None:
-    print(message, file=sys.stderr)
-
-
-def start(arm) -> None:
-    """The Interbotix driver's startup, on ``arm.bus`` (see the module docstring)."""
-    bus, model, ids = arm.bus, arm.model, arm.ids
+def check_servos(bus: ServoBus, model: ArmModel, ids: dict[str, int]) -> None:
+    """Ping every ID and check its servo model (step 1 of the startup)."""
     for name in model.all_servo_names:
         sid = ids[name]
         try:
@@ -175,7 +171,11 @@ def start(arm) -> None:
                 f"{info.model_number}), but the {model.name}'s {name} is an {want}: this is not "
                 f"the arm the Arm expects at these IDs. Check the IDs with `rx150lab scan` "
                 f"(each joint's ID is in `rx150lab info --model`), or pass ids=... .")
-    _configure_eeprom(arm)
+
+
+def read_limits(bus: ServoBus, model: ArmModel, ids: dict[str, int]) -> Limits:
+    """The joints' limits: the model's, narrowed to the servos' own Min/Max Position Limit and
+    Velocity Limit (EEPROM)."""
     servo_lo, servo_hi, vmax = [], [], []
     for name in model.joint_names:
         sid = ids[name]
@@ -185,12 +185,12 @@ def start(arm) -> None:
         j = model.joint_index(name)
         vmax.append(min(float(model.velocity_limits[j]), cap) if cap > 0 else
                     float(model.velocity_limits[j]))
-    arm.limits = Limits.of(model, arm.joint_ids, servo_lo, servo_hi, vmax)
-    _hold_and_torque_on(arm)
+    joint_ids = tuple(ids[name] for name in model.joint_names)
+    return Limits.of(model, joint_ids, servo_lo, servo_hi, vmax)
 
 
-def _configure_eeprom(arm) -> None:
-    bus, model, ids = arm.bus, arm.model, arm.ids
+def configure_eeprom(bus: ServoBus, model: ArmModel, ids: dict[str, int]) -> None:
+    """Operating Mode and Drive Mode as the driver sets them (step 2 of the startup)."""
     changes = []
     for name in model.all_servo_names:
         sid = ids[name]
@@ -209,30 +209,9 @@ def _configure_eeprom(arm) -> None:
         return
     on = [sid for sid, *_ in changes if bus.read(sid, "torque_enable", check_alert=False)]
     what = "; ".join(f"servo {sid} ({name}) {reg} {a} -> {b}" for sid, name, reg, a, b in changes)
-    _note(f"Arm: setting the servos as Interbotix's driver does (EEPROM): {what}."
+    print(f"Arm: setting the servos as Interbotix's driver does (EEPROM): {what}."
           + (f" Torque goes off on servo(s) {sorted(set(on))} for the write: support the arm."
-             if on else ""))
+             if on else ""), file=sys.stderr)
     bus.torque_off(sorted({sid for sid, *_ in changes}))
     for sid, _, reg, _, value in changes:
         bus.write(sid, reg, value)
-
-
-def _hold_and_torque_on(arm) -> None:
-    """Goal = where each joint is (inside the servo's limits), effort 0, profiles, torque on."""
-    bus = arm.bus
-    arm._profile_ms = None
-    arm._write_profile(arm.moving_time, min(arm.accel_time, arm.moving_time / 2))
-    bus.write(arm.ids["gripper"], "goal_pwm", 0)
-    present = bus.read_positions(arm.joint_ids)
-    goal = np.clip(present, arm.limits.servo_lower, arm.limits.servo_upper)
-    moved = np.abs(goal - present) > 0.02
-    if moved.any():
-        j = int(np.argmax(moved))
-        _note(f"Arm: {arm.limits.label(j)} is at {math.degrees(present[j]):+.1f}°, outside its "
-              f"servo's limits; with torque on it moves to {math.degrees(goal[j]):+.1f}°.")
-    bus.write_positions(arm.joint_ids, goal)
-    off = [sid for sid, on in zip(arm.all_ids, bus.torque_enabled(arm.all_ids)) if not on]
-    if off:
-        bus.torque_on(off)
-    arm._commands = goal
-    arm._torque = True

@@ -1,11 +1,13 @@
 """``Arm``: the RX150 with Interbotix's Python API, on the simulator or the real arm by port.
 
-Every method talks to the servos through ``ServoBus`` (the stock ``dynamixel_sdk`` underneath),
-so the simulator and the real arm run the same code. A move is checked before anything is sent
-(``safety``: joint limits, speeds, the table and the base); a refused move prints why and
-returns False, as Interbotix's API does, or raises with ``strict=True``. Blocking moves wait on
-the servos' Moving flags, timed by their Realtime Tick (``timing``): nothing here assumes wall
-time.
+The Arm is composed as Interbotix's robot is: one ``Drive`` that owns the bus (servo IDs,
+limits, torque, profiles, waits in servo time), and beside it the ``Gripper`` and ``Teaching``
+(record, replay, leader-follower), each built on the Drive's public methods. The Arm's own
+methods are Interbotix's names, arguments, defaults and return values, delegating to those parts.
+A move is checked before anything is sent (``safety``: joint limits, speeds, the table and the
+base); a refused move prints why and returns False, as Interbotix's API does, or raises with
+``strict=True``. Blocking moves wait on the servos' Moving flags, timed by their Realtime Tick
+(``timing``): nothing here assumes wall time.
 """
 
 from __future__ import annotations
@@ -14,51 +16,27 @@ import atexit
 import functools
 import math
 import sys
-import time
 import weakref
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import arguments, ik
-from ..dynamixel.configuration import MAX_PROFILE_TIME
-from ..dynamixel.control_table import OPERATING_MODES
-from ..dynamixel.errors import ServoError, ServoHardwareError
+from ..dynamixel.errors import ServoError
 from ..kinematics import _refuse_huge_angles, fk, pose_from_components, reachable_yaw
 from ..model import RX150, ArmModel
 from ..trajectory import CartesianPathError, TrajectoryError, cartesian_line
-from ..units import seconds_to_profile_ms
-from . import connect, safety, timing
+from . import connect, gripper
+from .drive import POLL_S, Drive, check_timing
 from .errors import ArmError, IKFailed, MoveRefused, MoveTimeout
-from .gripper import GUARD_PERIOD_S, Gripper
-from .teach import Teaching
-from .timing import TickTimer, clock_speed, make_pause
+from .gripper import Gripper
+from .teach import FollowStats, Teaching
 
 __all__ = ["Arm", "GroupInfo", "ON_EXIT", "POLL_S"]
 
 #: what ``close()`` and interpreter exit do (``Arm(on_exit=...)``)
 ON_EXIT = ("sleep", "hold", "torque_off")
-#: how often a blocking move reads the Moving flags (s of servo time): Interbotix's 100 Hz
-POLL_S = 0.01
-#: where a wait is free (a ManualClock, the grader's sandbox) a move is read this often until its
-#: planned end (each read is a round trip; a fault still stops the other joints within 0.1 s)
-MANUAL_POLL_S = 0.1
-#: the longest ``pause`` goes between two looks at pushed fingers there (well inside the
-#: Realtime Tick's 32.768 s wrap)
-MANUAL_GUARD_MAX_S = 1.0
-#: a blocking move may take this much longer than planned (s, and as a fraction) before it is
-#: reported as not finished
-TIMEOUT_MARGIN = (1.0, 0.5)
-
-#: a move starts from the Arm's own last reading of its joints when that is this recent (servo
-#: time) and nothing went over the bus since, instead of reading them again: meanwhile a joint
-#: turns at most 4.7 mrad (at π rad/s), less than the step at which the path check samples a
-#: move (``safety.PATH_STEP_RAD``). A loop that reads the follower and then moves it sends one
-#: packet fewer per cycle.
-FRESH_READING_S = 0.0015
-_MOVING_STATUS_PROFILE = 0x02   # Moving Status bit 1: the profile is still running
 
 
 @dataclass(frozen=True)
@@ -77,15 +55,15 @@ class GroupInfo:
 
 
 def _servo_faults(method):
-    """Run a public method with the bus's servo errors worded for this Arm (``Arm._faults``)."""
+    """Run a public method with the bus's servo errors worded for this Arm (``Drive.faults``)."""
     @functools.wraps(method)
     def wrapper(self, *args, **kwargs):
-        with self._faults():
+        with self.drive.faults():
             return method(self, *args, **kwargs)
     return wrapper
 
 
-class Arm(Teaching):
+class Arm:
     """The RX150 with Interbotix's Python API: ``Arm()`` simulates one, ``Arm("/dev/ttyUSB0")``
     (or ``"COM5"``) drives the real arm with the same code.
 
@@ -123,37 +101,34 @@ class Arm(Teaching):
                  gripper_pressure: float = 0.5, gripper_pressure_lower_limit: int = 150,
                  gripper_pressure_upper_limit: int = 350, strict: bool = False,
                  on_exit: str = "sleep", baud_rate: int = 1_000_000, model: ArmModel = RX150):
+        # every argument is checked before a port is opened
         if not isinstance(model, ArmModel):
             raise TypeError(f"model must be an ArmModel such as RX150, not {arguments.show(model)}")
-        self.model = model
-        self.ids = connect.parse_ids(ids, model)
-        self.joint_ids = tuple(self.ids[j] for j in model.joint_names)
-        self.all_ids = (*self.joint_ids, self.ids[model.gripper_name])
-        self._name_of = {sid: name for name, sid in self.ids.items()}
-        self.base_pose = None if base_pose is None else arguments.pose_matrix(base_pose,
-                                                                                 "base_pose")
+        ids = connect.parse_ids(ids, model)
+        base_pose = None if base_pose is None else arguments.pose_matrix(base_pose, "base_pose")
         self.strict = arguments.flag(strict, "strict")
         self.on_exit = arguments.choice(on_exit, "on_exit", ON_EXIT)
-        mt, at = self._check_timing(moving_time, accel_time)
-        self.moving_time, self.accel_time = mt, at
-        self.gripper = Gripper(self, gripper_pressure, gripper_pressure_lower_limit,
-                               gripper_pressure_upper_limit)
+        moving_time, accel_time = check_timing(moving_time, accel_time)
+        grip = gripper.check_settings(gripper_pressure, gripper_pressure_lower_limit,
+                                      gripper_pressure_upper_limit)
         speed = connect.check_speed(speed, clock)
-        self._closed = True   # until the bus is open
-        self.bus, self._owns_bus, self.world, self._clock = connect.open_bus(
-            self, port, speed, clock, baud_rate, self.ids, self.base_pose)
-        self._pause = make_pause(self._clock)
-        self._reading: tuple | None = None   # (q, servo time, bus.transactions) of the last read
-        self._closed = False
-        self._torque = False
-        self._profile_ms: tuple[int, int] | None = None
-        self._commands = np.array(model.sleep, dtype=float)
-        self.limits = safety.Limits.of(model, self.joint_ids)
+        bus, owns_bus, self.world, clock = connect.open_bus(model, port, speed, clock, baud_rate,
+                                                            ids, base_pose)
         try:
-            with self._faults():
-                connect.start(self)
+            #: the part that owns the bus: servo IDs, limits, torque, profiles, waits
+            self.drive = Drive(bus, model, ids, clock=clock, owns_bus=owns_bus,
+                               base_pose=base_pose, moving_time=moving_time,
+                               accel_time=accel_time)
+            self.gripper = Gripper(self.drive, *grip)
+            #: record, streaming, replay and leader-follower
+            self.teaching = Teaching(self.drive)
+            self.drive.start()
         except BaseException:
-            self._close_bus()
+            if owns_bus:
+                try:
+                    bus.close()
+                except Exception:  # noqa: BLE001 - the first error is the one to report
+                    pass
             raise
         self._exit_hook = _register_exit(self)
 
@@ -178,7 +153,7 @@ class Arm(Teaching):
         ids = connect.parse_ids(connect.SECOND_ARM_IDS if ids is None else ids, first.model)
         if first.world is not None:
             first.world.add_arm(base_pose=base_pose, ids=ids, bus=first.bus.port.bus)
-        arm = cls(first.bus, ids=ids, base_pose=base_pose, clock=first._clock,
+        arm = cls(first.bus, ids=ids, base_pose=base_pose, clock=first.drive.clock,
                   model=first.model, **options)
         arm.world = first.world
         return arm
@@ -199,17 +174,79 @@ class Arm(Teaching):
         from ..sim import SimBus
 
         sim_arm = first.world.add_arm(base_pose=base_pose, bus=SimBus(first.world.clock))
-        arm = cls(open_port("sim", bus=sim_arm.bus), base_pose=base_pose, clock=first._clock,
-                  model=first.model, **options)
-        arm._owns_bus = True
+        arm = cls(open_port("sim", bus=sim_arm.bus), base_pose=base_pose,
+                  clock=first.drive.clock, model=first.model, **options)
+        arm.drive.owns_bus = True   # its port is this arm's alone
         arm.world = first.world
         return arm
 
     def __repr__(self) -> str:
-        where = "simulated" if self.world is not None else self.bus.port_name
-        state = "closed" if self._closed else ("torque on" if self._torque else "torque off")
+        drive = self.drive
+        where = "simulated" if self.world is not None else drive.bus.port_name
+        state = "closed" if drive.closed else ("torque on" if drive.torque_enabled
+                                               else "torque off")
         return f"<Arm {self.model.name} {where}, IDs {min(self.all_ids)}-{max(self.all_ids)}, " \
                f"{state}>"
+
+    # -- the Drive's state, by Interbotix's names ----------------------------------------------
+
+    @property
+    def model(self) -> ArmModel:
+        """The arm this Arm drives (``RX150``): its kinematics, limits and servos."""
+        return self.drive.model
+
+    @property
+    def bus(self):
+        """The ``ServoBus`` (shared with a second arm on the same bus)."""
+        return self.drive.bus
+
+    @property
+    def ids(self) -> dict[str, int]:
+        """Servo IDs by name, waist .. gripper."""
+        return self.drive.ids
+
+    @property
+    def joint_ids(self) -> tuple[int, ...]:
+        return self.drive.joint_ids
+
+    @property
+    def all_ids(self) -> tuple[int, ...]:
+        """The joints' IDs and the gripper's."""
+        return self.drive.all_ids
+
+    @property
+    def limits(self):
+        """The joints' limits (``safety.Limits``: the model's, narrowed by the servos')."""
+        return self.drive.limits
+
+    @property
+    def base_pose(self) -> np.ndarray | None:
+        """Where base_link stands in the world (4x4), None for the world's origin."""
+        return self.drive.base_pose
+
+    @property
+    def moving_time(self) -> float:
+        """The trajectory time: how long a move takes (s) when none is given."""
+        return self.drive.moving_time
+
+    @moving_time.setter
+    def moving_time(self, value: float) -> None:   # the next move writes it to the servos
+        self.drive.moving_time = self.drive.timing(value, None)[0]
+
+    @property
+    def accel_time(self) -> float:
+        """The trajectory time's ramp (s)."""
+        return self.drive.accel_time
+
+    @accel_time.setter
+    def accel_time(self, value: float) -> None:
+        self.drive.accel_time = self.drive.timing(None, value)[1]
+
+    @property
+    def speed(self) -> float:
+        """Servo seconds per wall second: 1 on the real arm, the simulator's speed, inf for a
+        ManualClock."""
+        return self.drive.speed
 
     @property
     def group_info(self) -> GroupInfo:
@@ -219,41 +256,6 @@ class Arm(Teaching):
                          tuple(m.upper.tolist()), tuple(self.limits.velocity.tolist()),
                          tuple(m.sleep.tolist()))
 
-    # -- errors ----------------------------------------------------------------------------------
-
-    @contextmanager
-    def _faults(self):
-        """Servo errors from the bus, reworded for this arm: the joint's name beside the ID, and
-        ``arm.reboot('shoulder')`` as the fix."""
-        try:
-            yield
-        except ServoError as exc:
-            self._explain(exc)
-            raise
-
-    def _explain(self, exc: ServoError) -> None:
-        sid = exc.servo_id
-        name = self._name_of.get(sid)
-        if name is None or getattr(exc, "_arm_explained", False):
-            return
-        exc._arm_explained = True
-        text = str(exc)
-        if f"servo {sid} (" not in text:
-            text = text.replace(f"servo {sid}", f"servo {sid} ({name})", 1)
-        text = text.replace(f"`bus.reboot({sid})`", f"`arm.reboot({name!r})`")
-        if isinstance(exc, ServoHardwareError) and sid == self.ids[self.model.gripper_name]:
-            try:   # a tripped servo answers reads only with check_alert=False
-                mode = OPERATING_MODES.get(self.bus.read(sid, "operating_mode",
-                                                         check_alert=False), "unknown")
-            except Exception:  # noqa: BLE001 - the original error is the one to report
-                mode = "unknown"
-            if mode != "pwm":
-                text += (f" The gripper was in {mode} mode: squeezing an object in position "
-                         f"mode overloads its servo. The Arm drives the gripper in PWM mode "
-                         f"(arm.gripper.grasp()); reboot it with `arm.reboot('gripper')`, which "
-                         f"puts it back in PWM mode.")
-        exc.args = (text,)
-
     def _refuse(self, exc: ArmError):
         """A refused move: raise with ``strict``, else print the reason and return False."""
         if self.strict:
@@ -261,36 +263,7 @@ class Arm(Teaching):
         print(f"Arm: {type(exc).__name__}: {exc}", file=sys.stderr)
         return False
 
-    def _require_torque(self, what: str) -> None:
-        if self._closed:
-            raise ArmError(f"this Arm is closed; cannot {what}. Make a new Arm(...)")
-        if not self._torque:
-            raise MoveRefused(f"cannot {what}: torque is off (teach mode). Call "
-                              f"arm.torque_on() first; the arm then holds where it is.")
-
     # -- timing: Interbotix's set_trajectory_time ----------------------------------------------
-
-    @staticmethod
-    def _check_timing(moving_time, accel_time) -> tuple[float, float]:
-        mt = arguments.real_scalar(moving_time, "moving_time", lo=0.001, hi=MAX_PROFILE_TIME,
-                                   unit="s", hint="the move's duration, e.g. 2.0")
-        at = arguments.real_scalar(accel_time, "accel_time", lo=0.0, hi=MAX_PROFILE_TIME,
-                                   unit="s", hint="the ramp time, e.g. 0.3")
-        return mt, at
-
-    def _timing(self, moving_time, accel_time, clip: bool = True) -> tuple[float, float]:
-        """The (moving_time, accel_time) of one move: given or current, the ramp clipped to half
-        the move (as the servo firmware does)."""
-        mt, at = self._check_timing(self.moving_time if moving_time is None else moving_time,
-                                    self.accel_time if accel_time is None else accel_time)
-        return mt, (min(at, mt / 2) if clip else at)
-
-    def _write_profile(self, moving_time: float, accel_time: float) -> None:
-        """Profile Velocity/Acceleration (ms) of the arm joints, written only when changed."""
-        ms = (int(seconds_to_profile_ms(moving_time)), int(seconds_to_profile_ms(accel_time)))
-        if ms != self._profile_ms:
-            self.bus.set_profile(self.joint_ids, ms[0] / 1000, ms[1] / 1000)
-            self._profile_ms = ms
 
     @_servo_faults
     def set_trajectory_time(self, moving_time: float | None = None,
@@ -298,45 +271,27 @@ class Arm(Teaching):
         """Every later move takes ``moving_time`` s, ramping over ``accel_time`` s (written to
         the servos' time-based profile as ms, only when changed). None keeps the current value.
         """
-        mt, at = self._check_timing(self.moving_time if moving_time is None else moving_time,
-                                    self.accel_time if accel_time is None else accel_time)
-        self.moving_time, self.accel_time = mt, at
-        if not self._closed:
-            self._write_profile(mt, min(at, mt / 2))
+        self.drive.set_trajectory_time(*self.drive.timing(moving_time, accel_time))
 
     # -- reading the arm -----------------------------------------------------------------------
 
     @_servo_faults
     def get_joint_positions(self) -> np.ndarray:
         """Where the five joints are (rad, Present Position), waist .. wrist_rotate."""
-        q = self.bus.read_positions(self.joint_ids)
-        self._reading = (q.copy(), self._servo_now(), self.bus.transactions)
-        return q
-
-    def _servo_now(self) -> float:
-        return self._clock.now() if self._clock is not None else time.monotonic()
-
-    def _start_of_move(self) -> np.ndarray:
-        """Where the joints are: the last reading if it is fresh (``FRESH_READING_S``), else
-        a new one."""
-        reading = self._reading
-        if reading is not None and reading[2] == self.bus.transactions and \
-                0.0 <= self._servo_now() - reading[1] <= FRESH_READING_S:
-            return reading[0].copy()
-        return self.bus.read_positions(self.joint_ids)
+        return self.drive.read_positions()
 
     @_servo_faults
     def get_joint_velocities(self) -> np.ndarray:
         """How fast the five joints turn (rad/s, Present Velocity)."""
-        return self.bus.read_velocities(self.joint_ids)
+        return self.drive.read_velocities()
 
     def get_joint_commands(self) -> np.ndarray:
         """The joint angles last commanded (rad)."""
-        return self._commands.copy()
+        return self.drive.commands
 
     def get_single_joint_command(self, joint_name: str) -> float:
         """The angle last commanded to one joint (rad)."""
-        return float(self._commands[self.model.joint_index(joint_name)])
+        return float(self.drive.commands[self.model.joint_index(joint_name)])
 
     def get_ee_pose(self) -> np.ndarray:
         """The gripper's pose now: FK of the measured joint angles (4x4, base_link)."""
@@ -344,16 +299,17 @@ class Arm(Teaching):
 
     def get_ee_pose_command(self) -> np.ndarray:
         """The gripper's commanded pose: FK of the commanded joint angles (4x4)."""
-        return fk(self._commands)
+        return fk(self.drive.commands)
 
     @property
     def T_sb(self) -> np.ndarray:
         """Interbotix's name for the commanded end-effector pose (space frame to body)."""
         return self.get_ee_pose_command()
 
+    @_servo_faults
     def capture_joint_positions(self) -> None:
         """Make the joint commands the measured positions (after moving the arm by hand)."""
-        self._commands = self.get_joint_positions()
+        self.drive.capture_positions()
 
     # -- joint moves -----------------------------------------------------------------------------
 
@@ -380,7 +336,7 @@ class Arm(Teaching):
                                   accel_time: float | None = None, blocking: bool = True) -> bool:
         """Move one joint (the others keep their commands)."""
         j = self.model.joint_index(joint_name)
-        q = self._commands.copy()
+        q = self.drive.commands
         q[j] = arguments.real_scalar(position, "position", "an angle in rad")
         return self._move(q, moving_time, accel_time, arguments.flag(blocking, "blocking"))
 
@@ -398,139 +354,46 @@ class Arm(Teaching):
         return self._move(self.model.sleep, moving_time, accel_time,
                           arguments.flag(blocking, "blocking"))
 
-    def _plan(self, q, mt: float, at: float, execute: bool = True) -> tuple[np.ndarray, float]:
-        """The checked goal and the move's planned duration (s), or MoveRefused. ``at`` may be
-        more than half of ``mt``: the servo clips it so (``time_based_profile``)."""
-        if execute:
-            self._require_torque("move")
-        goal = safety.joint_goal(q, self.limits)
-        q0 = self._start_of_move()
-        safety.check_speeds(q0, goal, mt, at, self.limits)
-        at = min(at, mt / 2)
-        path = safety.move_path(q0, goal, mt, at, self.limits)
-        safety.check_clearance(path.t, path.q, self.base_pose)
-        return goal, path.duration
-
     def _move(self, q, moving_time, accel_time, blocking: bool, execute: bool = True) -> bool:
-        mt, at = self._timing(moving_time, accel_time, clip=False)
+        """One checked move (``Drive.write_goal``); a time given here becomes the trajectory
+        time, as in Interbotix's API."""
+        drive = self.drive
+        mt, at = drive.timing(moving_time, accel_time)
         try:
-            goal, duration = self._plan(q, mt, at, execute)
+            if not execute:
+                drive.plan_move(q, mt, at)
+                return True
+            move = drive.write_goal(q, mt, at)
         except MoveRefused as exc:
             return self._refuse(exc)
-        at = min(at, mt / 2)
-        if not execute:
-            return True
         if moving_time is not None:
-            self.moving_time = mt
+            drive.moving_time = mt
         if accel_time is not None:
-            self.accel_time = float(accel_time)
-        self._write_profile(mt, at)
-        self.bus.write_positions(self.joint_ids, goal)
-        self._commands = goal
-        return self._wait_motion(duration) if blocking else True
+            drive.accel_time = at
+        if not blocking:
+            return True
+        try:
+            return drive.wait_until_stopped(move.timeout_s, expected_s=move.duration_s)
+        except MoveTimeout as exc:
+            return self._refuse(exc)
 
     # -- waiting, in servo time ------------------------------------------------------------------
-
-    def _poll(self, with_gripper: bool) -> dict[str, np.ndarray]:
-        ids = self.all_ids if with_gripper else self.joint_ids
-        names = ["realtime_tick", "moving", "moving_status"]
-        if with_gripper:
-            names.append("present_position")
-        return self.bus.sync_read_registers(ids, names, si=True)
-
-    def _wait_motion(self, expected: float, limit: float | None = None) -> bool:
-        """Wait until no joint moves (Moving and the profile bit of Moving Status both clear),
-        for at most ``expected`` plus a margin of servo time (or ``limit``). A servo fault, or
-        any other exception (Ctrl-C), stops the arm where it is and is raised."""
-        if limit is None:
-            limit = expected + max(TIMEOUT_MARGIN[0], TIMEOUT_MARGIN[1] * expected)
-        timer, n = TickTimer(), len(self.joint_ids)
-        manual = self._waits_are_free
-        try:
-            while True:
-                guard = self.gripper.guarding
-                regs = self._poll(guard)
-                elapsed = timer.feed(regs["realtime_tick"][0])
-                due = self.gripper._guard(float(regs["present_position"][-1])) if guard \
-                    else math.inf
-                busy = (regs["moving"][:n] != 0) | (regs["moving_status"][:n].astype(int)
-                                                    & _MOVING_STATUS_PROFILE != 0)
-                if not busy.any():
-                    return True
-                if elapsed > limit:
-                    j = int(np.argmax(busy))
-                    return self._refuse(MoveTimeout(
-                        f"{self.limits.label(j)} was still moving {elapsed:.2f} s after the "
-                        f"move began (planned: {expected:.2f} s). Something may be holding it "
-                        f"back; check arm.get_joint_positions() against "
-                        f"arm.get_joint_commands()."))
-                step = POLL_S
-                if manual and elapsed + POLL_S < expected:
-                    step = min(MANUAL_POLL_S, expected - elapsed)
-                    if self.gripper.guarding:  # still pushing: look before a finger can pass
-                        # (and at most as often as Interbotix's 50 Hz finger timer)
-                        step = max(GUARD_PERIOD_S, min(step, due))
-                self._pause(step)
-        except BaseException:
-            self._halt()
-            raise
 
     def wait_until_stopped(self, timeout: float = 60.0) -> bool:
         """After non-blocking moves: wait (servo time) until every joint has stopped."""
         timeout = arguments.real_scalar(timeout, "timeout", lo=0.0, hi=3600.0, unit="s")
-        with self._faults():
-            return self._wait_motion(timeout, limit=timeout)
+        with self.drive.faults():
+            try:
+                return self.drive.wait_until_stopped(timeout)
+            except MoveTimeout as exc:
+                return self._refuse(exc)
 
     def pause(self, seconds: float) -> None:
         """Let ``seconds`` of servo time pass (instead of ``time.sleep``: it follows the
         simulator's speed, and watches the gripper's finger limits meanwhile)."""
         seconds = arguments.real_scalar(seconds, "seconds", lo=0.0, hi=86400.0, unit="s")
-        with self._faults():
-            if not self.gripper.guarding:
-                self._pause(seconds)
-                return
-            timer = TickTimer()
-            gid = self.all_ids[-1]
-            manual = self._waits_are_free
-            while True:
-                regs = self.bus.sync_read_registers([gid], ["realtime_tick", "present_position"],
-                                                    si=True)
-                left = seconds - timer.feed(regs["realtime_tick"][0])
-                due = self.gripper._guard(float(regs["present_position"][0]))
-                if left <= 0:
-                    return
-                period = GUARD_PERIOD_S
-                if manual:  # a wait is free, a look is a packet: look when a finger could pass
-                    period = min(MANUAL_GUARD_MAX_S, max(GUARD_PERIOD_S, due))
-                # at least a tick (1 ms), so that the Realtime Tick moves on
-                self._pause(max(0.001, min(period, left)))
-
-    @property
-    def _waits_are_free(self) -> bool:
-        """A wait costs no wall time here (a ManualClock, the grader's sandbox), but each look
-        at the servos is a packet: the Arm then reads a move or the fingers only when needed."""
-        return math.isinf(self.speed) or timing.WAITS_ARE_FREE
-
-    @property
-    def speed(self) -> float:
-        """Servo seconds per wall second: 1 on the real arm, the simulator's speed, inf for a
-        ManualClock."""
-        return clock_speed(self._clock)
-
-    def _halt(self) -> None:
-        """Stop every joint where it is, quietly: Profile Velocity 0 (no profile: the servo
-        brakes as hard as it can instead of ramping down over accel_time, which from full speed
-        would carry it far past) and Goal Position = Present Position."""
-        try:
-            self._profile_ms = None     # the next move writes its profile again
-            self.bus.sync_write(self.joint_ids, "profile_velocity", 0)
-            q = self.bus.sync_read(self.joint_ids, "present_position", si=True,
-                                   check_alert=False)
-            q = np.clip(q, self.limits.servo_lower, self.limits.servo_upper)
-            self.bus.write_positions(self.joint_ids, q)
-            self._commands = q
-        except Exception:  # noqa: BLE001 - halting is best effort; the first error is reported
-            pass
+        with self.drive.faults():
+            self.drive.pause(seconds)
 
     # -- end-effector moves ----------------------------------------------------------------------
 
@@ -544,7 +407,7 @@ class Arm(Teaching):
         move if ``execute``. Returns (joint angles, success), as Interbotix does; when no
         solution exists it prints why and returns the closest attempt with False."""
         T = arguments.pose_matrix(T_sd, "T_sd")
-        q0 = self._commands if custom_guess is None else \
+        q0 = self.drive.commands if custom_guess is None else \
             self._joint_vector(custom_guess, "custom_guess")
         execute = arguments.flag(execute, "execute")
         res = ik.solve(T, q0=q0)
@@ -587,107 +450,111 @@ class Arm(Teaching):
         False."""
         delta = [arguments.real_scalar(v, n, "a distance in m or an angle in rad") for v, n in
                  zip((x, y, z, roll, pitch, yaw), ("x", "y", "z", "roll", "pitch", "yaw"))]
-        mt, _ = self._timing(moving_time, None)
-        wp_mt, wp_at = self._timing(wp_moving_time, wp_accel_time)
+        mt, _ = self.drive.timing(moving_time, None)
+        wp_mt, wp_at = self.drive.timing(wp_moving_time, wp_accel_time)
         wp_period = arguments.real_scalar(wp_period, "wp_period", lo=0.005, hi=mt, unit="s",
                                         hint="seconds between waypoints, e.g. 0.05")
         try:
-            self._require_torque("move")
+            self.drive.require_torque("move")
             if abs(delta[1]) > 1e-12 or abs(delta[5]) > 1e-12:
                 raise MoveRefused(f"y = {delta[1]:g} m and yaw = {delta[5]:g} rad must be 0 for "
                                   f"the 5-DOF RX150: the line runs in the arm's vertical plane. "
                                   f"Turn the waist first (set_single_joint_position('waist', "
                                   f"...)), then move in x and z.")
             try:
-                traj = cartesian_line(self._commands, delta=delta, moving_time=mt,
+                traj = cartesian_line(self.drive.commands, delta=delta, moving_time=mt,
                                       wp_period=wp_period, check=False)
             except CartesianPathError as exc:
                 raise IKFailed(f"the straight line cannot be followed: {exc}") from None
-            self._check_stream(traj)
+            self.teaching.check_stream(traj)
         except MoveRefused as exc:
             return self._refuse(exc)
         except TrajectoryError as exc:
             raise ValueError(str(exc)) from None
         n = round(mt / wp_period)
         times = np.linspace(0.0, mt, n + 1)
-        return self._stream(times, traj.at(times), wp_mt, wp_at)
+        try:
+            return self.teaching.stream(times, traj.at(times), wp_mt, wp_at)
+        except MoveTimeout as exc:
+            return self._refuse(exc)
+
+    # -- teach mode, streaming, leader-follower (``Teaching``) ---------------------------------
+
+    def record(self, duration: float, rate_hz: float = 100.0):
+        """Joint positions every 1/rate_hz s of servo time for ``duration`` s: a ``Trajectory``
+        (t from 0, in servo time; velocities by finite differences). For teach mode, turn
+        torque off first and move the arm by hand."""
+        return self.teaching.record(duration, rate_hz)
+
+    def replay(self, trajectory, rate_hz: float = 50.0,
+               wp_moving_time: float | None = None, wp_accel_time: float | None = None,
+               moving_time: float | None = None):
+        """Run a joint ``Trajectory`` (recorded, or planned in ``rx150lab.trajectory``) on the
+        arm: first a checked move to its start (``moving_time``: the trajectory time), then one
+        goal every 1/rate_hz s of servo time (profile ``wp_moving_time``, default 2/rate_hz,
+        ramp ``wp_accel_time``, default 0: each goal is approached at a constant speed, so the
+        servos follow the stream without overshooting it). Returns the measured positions as a
+        ``Trajectory`` (t from the start of the run), or False if refused (the reason is
+        printed)."""
+        try:
+            return self.teaching.replay(
+                trajectory, rate_hz, wp_moving_time, wp_accel_time,
+                lambda q0: self.set_joint_positions(q0, moving_time=moving_time))
+        except MoveRefused as exc:
+            return self._refuse(exc)
+
+    def follow(self, leader: Arm, duration: float = 10.0, rate_hz: float = 100.0, *,
+               teach: bool = True, record: bool = False) -> FollowStats:
+        """Copy ``leader``'s joint positions onto this arm every 1/rate_hz s of servo time, for
+        ``duration`` s. With ``teach`` the leader's torque goes off first (move it by hand). Each
+        goal is clamped to the limits, slowed to the velocity limits, and held back where it
+        would put this arm into the table or its base. ``record`` keeps both arms' positions
+        (one more read per cycle)."""
+        if not isinstance(leader, Arm):
+            raise TypeError(f"leader must be an Arm, not {arguments.show(leader)}")
+        try:
+            return self.teaching.follow(leader.drive, duration, rate_hz, teach=teach,
+                                        record=record)
+        except MoveRefused as exc:
+            self._refuse(exc)
+            return FollowStats.refused()
 
     # -- torque, reboot, closing -----------------------------------------------------------------
 
     @_servo_faults
     def torque_off(self) -> None:
         """Teach mode: every servo goes limp (support the arm!) and can be moved by hand."""
-        if self.gripper.guarding:
-            self.gripper._stop()
-        self.bus.torque_off(self.all_ids)
-        self._torque = False
+        self.drive.torque_off()
 
     @_servo_faults
     def torque_on(self) -> None:
         """Torque back on, holding where the arm is now (its commands become those angles)."""
-        if self._closed:
-            raise ArmError("this Arm is closed; make a new Arm(...)")
-        connect._hold_and_torque_on(self)
+        self.drive.torque_on()
 
     @_servo_faults
     def reboot(self, joint: str | int) -> None:
         """Reboot one servo ('shoulder', 'gripper' or its ID): clears a hardware error such as
         Overload. A reboot resets its RAM, so the Arm writes back what it set at startup (the
         profile, PWM mode's effort 0, goal = where it is) and turns torque on again."""
-        if isinstance(joint, str):
-            if joint not in self.ids:
-                raise ValueError(f"{joint!r} is not one of this arm's servos: "
-                                 f"{', '.join(self.ids)}")
-            sid = self.ids[joint]
-        else:
-            sid = arguments.integer(joint, "joint", lo=0, hi=252)
-            if sid not in self._name_of:
-                raise ValueError(f"servo {sid} is not one of this arm's servos (IDs "
-                                 f"{', '.join(map(str, self.all_ids))})")
-        name = self._name_of[sid]
-        self.bus.reboot(sid)
-        if name == self.model.gripper_name:
-            self.gripper._direction = self.gripper._pwm = 0
-            if self.bus.operating_mode(sid) != "pwm":
-                self.bus.set_operating_mode(sid, "pwm")
-            self.bus.write(sid, "goal_pwm", 0)
-        else:
-            j = self.model.joint_index(name)
-            mt, at = self._timing(None, None)
-            self.bus.set_profile(sid, mt, at)
-            self._profile_ms = None    # the others may differ now: the next move rewrites all
-            q = float(np.clip(self.bus.read(sid, "present_position", si=True),
-                              self.limits.servo_lower[j], self.limits.servo_upper[j]))
-            self.bus.write(sid, "goal_position", q, si=True)
-            self._commands[j] = q
-        if self._torque:
-            self.bus.torque_on(sid)
+        self.drive.reboot(joint)
 
     def close(self) -> None:
         """Leave the arm safe (``on_exit``) and close the port (if the Arm opened it)."""
-        if self._closed:
+        if self.drive.closed:
             return
         try:
             self._leave_safe()
         finally:
-            self._close_bus()
+            self.drive.close()
             hook = getattr(self, "_exit_hook", None)
             if hook is not None:
                 atexit.unregister(hook)
-
-    def _close_bus(self) -> None:
-        self._closed = True
-        if self._owns_bus:
-            try:
-                self.bus.close()
-            except Exception:  # noqa: BLE001 - closing is best effort
-                pass
 
     def _leave_safe(self) -> None:
         if self.on_exit == "hold":
             return
         try:
-            if self.on_exit == "sleep" and self._torque:
+            if self.on_exit == "sleep" and self.drive.torque_enabled:
                 saved = self.strict
                 self.strict = True
                 try:
@@ -704,8 +571,8 @@ class Arm(Teaching):
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is not None and not self._closed:
-            self._halt()
+        if exc_type is not None and not self.drive.closed:
+            self.drive.halt()
         self.close()
 
 

@@ -15,12 +15,17 @@ wp_moving_time − wp_accel_time (replay and follow use no ramp: a servo that ge
 while moving keeps the ramp's acceleration, and a short ramp's is small, so it would overshoot).
 Everything streamed is checked first as a whole (limits, speeds, table and base along the whole
 path), and every goal again as it is sent.
+
+``Teaching`` is built on the arm's ``Drive`` (``arm.teaching``), beside the gripper; the Arm's
+``record``, ``replay`` and ``follow`` are its methods, with the Arm's way of refusing (print and
+return False, or raise with ``strict``).
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +33,8 @@ import numpy as np
 from .. import arguments
 from ..trajectory import Trajectory
 from . import safety
-from .errors import CollisionError, MoveRefused
+from .drive import Drive, timeout_for
+from .errors import CollisionError
 from .timing import TickTimer
 
 __all__ = ["Teaching", "FollowStats", "follow", "MAX_RATE_HZ"]
@@ -66,6 +72,11 @@ class FollowStats:
     leader: Trajectory | None = None
     follower: Trajectory | None = None
 
+    @classmethod
+    def refused(cls) -> FollowStats:
+        """What a run that was refused before it started measured: nothing."""
+        return cls(0, 0.0, 0.0, math.nan, math.nan, math.nan, 0, 0)
+
 
 def _rate(rate_hz, name: str = "rate_hz") -> float:
     return arguments.real_scalar(rate_hz, name, lo=1.0, hi=MAX_RATE_HZ, unit="Hz",
@@ -80,44 +91,41 @@ def _duration(duration) -> float:
 
 
 class Teaching:
-    """record, replay and follow (part of Arm)."""
+    """record, streaming, replay and follow, on one arm's ``Drive``."""
 
-    # -- reading positions with the servo time ---------------------------------------------------
-
-    def _read_timed(self, timer: TickTimer) -> tuple[float, np.ndarray]:
-        """(servo time since the timer started, joint positions), in one Sync Read; the gripper
-        too while its effort is on (its finger limits are watched)."""
-        guard = self.gripper.guarding
-        ids = self.all_ids if guard else self.joint_ids
-        regs = self.bus.sync_read_registers(ids, ["realtime_tick", "present_position"], si=True)
-        if guard:
-            self.gripper._guard(float(regs["present_position"][-1]))
-        return timer.feed(regs["realtime_tick"][0]), regs["present_position"][:len(self.joint_ids)]
+    def __init__(self, drive: Drive):
+        if not isinstance(drive, Drive):
+            raise TypeError(f"drive must be the arm's Drive (arm.drive), not "
+                            f"{arguments.show(drive)}")
+        self.drive = drive
 
     def record(self, duration: float, rate_hz: float = 100.0) -> Trajectory:
         """Joint positions every 1/rate_hz s of servo time for ``duration`` s: a ``Trajectory``
         (t from 0, in servo time; velocities by finite differences). For teach mode, turn
         torque off first and move the arm by hand."""
         duration, rate = _duration(duration), _rate(rate_hz)
-        with self._faults():
+        drive = self.drive
+        with drive.faults():
             timer, ts, qs, k = TickTimer(), [], [], 0
             while True:
-                now, q = self._read_timed(timer)
+                now, q = drive.read_timed(timer)
                 if not ts or now > ts[-1]:
                     ts.append(now)
                     qs.append(q)
                 if now >= duration:
                     break
                 k = max(k + 1, math.floor(now * rate) + 1)
-                self._pause(max(0.001, min(k / rate, duration) - now))   # at least a tick
-        return Trajectory.from_samples(ts, np.array(qs), joint_names=self.model.joint_names)
+                drive.idle(max(0.001, min(k / rate, duration) - now))   # at least a tick
+        return Trajectory.from_samples(ts, np.array(qs), joint_names=drive.model.joint_names)
 
     # -- streaming --------------------------------------------------------------------------------
 
-    def _check_stream(self, traj: Trajectory) -> None:
+    def check_stream(self, traj: Trajectory) -> None:
         """Limits and speeds of a trajectory, and the table and base along all of it (sampled
-        so that no joint turns more than ``safety.PATH_STEP_RAD`` between checks)."""
-        safety.check_trajectory(traj, self.limits)
+        so that no joint turns more than ``safety.PATH_STEP_RAD`` between checks); MoveRefused
+        says why not."""
+        drive = self.drive
+        safety.check_trajectory(traj, drive.limits)
         step = np.abs(np.diff(traj.q, axis=0)).max(initial=0.0)
         k = max(1, int(np.ceil(step / safety.PATH_STEP_RAD)))
         t = np.linspace(traj.t[0], traj.t[-1], (len(traj.t) - 1) * k + 1) if len(traj.t) > 1 \
@@ -125,46 +133,49 @@ class Teaching:
         chunk = safety.MAX_PATH_SAMPLES
         for i in range(0, len(t), chunk):
             ti = t[i:i + chunk]
-            safety.check_clearance(ti - traj.t[0], traj.at(ti), self.base_pose,
+            safety.check_clearance(ti - traj.t[0], traj.at(ti), drive.base_pose,
                                    q_start=traj.q[0])
 
-    def _stream(self, times: np.ndarray, Q: np.ndarray, wp_mt: float, wp_at: float,
-                measure: bool = False) -> bool | Trajectory:
+    def stream(self, times: np.ndarray, Q: np.ndarray, wp_mt: float, wp_at: float,
+               measure: bool = False) -> bool | Trajectory:
         """Send goal ``Q[k]`` at servo time ``times[k]`` (from now) with the profile (wp_mt,
         wp_at), then wait for the arm to stop; the trajectory time is restored afterwards.
-        Returns True (or, with ``measure``, the positions read along the way)."""
-        goals = [safety.joint_goal(q, self.limits) for q in Q]
+        Returns True (or, with ``measure``, the positions read along the way); MoveTimeout if
+        the arm does not stop in time. Check the stream first (``check_stream``)."""
+        drive = self.drive
+        goals = [drive.checked_goal(q) for q in Q]
         timer, ts, qs = TickTimer(), [], []
         try:
-            self._write_profile(wp_mt, wp_at)
-            for t_k, goal in zip(times.tolist(), goals):
-                now, q = self._read_timed(timer)
-                if measure and (not ts or now > ts[-1]):
-                    ts.append(now)
-                    qs.append(q)
-                if t_k > now:
-                    self._pause(t_k - now)
-                self.bus.write_positions(self.joint_ids, goal)
-                self._commands = goal
-            if measure:
-                ok = self._settle(timer, ts, qs, wp_mt)
-            else:
-                ok = self._wait_motion(wp_mt)
-        except BaseException:
-            self._halt()
-            raise
+            try:
+                drive.write_profile(wp_mt, wp_at)
+                for t_k, goal in zip(times.tolist(), goals):
+                    now, q = drive.read_timed(timer)
+                    if measure and (not ts or now > ts[-1]):
+                        ts.append(now)
+                        qs.append(q)
+                    if t_k > now:
+                        drive.idle(t_k - now)
+                    drive.send_goal(goal)
+                if measure:
+                    self._settle(timer, ts, qs, wp_mt)
+            except BaseException:
+                drive.halt()
+                raise
+            if not measure:   # its own halt on a fault; a timeout leaves the arm where it is
+                drive.wait_until_stopped(timeout_for(wp_mt), expected_s=wp_mt)
         finally:
-            self._write_profile(*self._timing(None, None))
-        if not measure or not ok:
-            return ok
-        return Trajectory.from_samples(ts, np.array(qs), joint_names=self.model.joint_names)
+            drive.restore_profile()
+        if not measure:
+            return True
+        return Trajectory.from_samples(ts, np.array(qs), joint_names=drive.model.joint_names)
 
-    def _settle(self, timer: TickTimer, ts: list, qs: list, wp_mt: float) -> bool:
+    def _settle(self, timer: TickTimer, ts: list, qs: list, wp_mt: float) -> None:
         """Keep recording until the arm has stopped (at most wp_mt plus a margin)."""
+        drive = self.drive
         end = timer.elapsed + wp_mt + 1.0
         while True:
-            regs = self.bus.sync_read_registers(
-                self.joint_ids, ["realtime_tick", "moving", "moving_status", "present_position"],
+            regs = drive.bus.sync_read_registers(
+                drive.joint_ids, ["realtime_tick", "moving", "moving_status", "present_position"],
                 si=True)
             now = timer.feed(regs["realtime_tick"][0])
             if now > ts[-1]:
@@ -172,83 +183,69 @@ class Teaching:
                 qs.append(regs["present_position"])
             busy = (regs["moving"] != 0) | (regs["moving_status"].astype(int) & 2 != 0)
             if not busy.any() or now > end:
-                return True
-            self._pause(0.01)
+                return
+            drive.idle(0.01)
 
-    def replay(self, trajectory: Trajectory, rate_hz: float = 50.0,
-               wp_moving_time: float | None = None, wp_accel_time: float | None = None,
-               moving_time: float | None = None) -> Trajectory | bool:
-        """Run a joint ``Trajectory`` (recorded, or planned in ``rx150lab.trajectory``) on the
-        arm: first a checked move to its start (``moving_time``: the trajectory time), then one
-        goal every 1/rate_hz s of servo time (profile ``wp_moving_time``, default 2/rate_hz,
-        ramp ``wp_accel_time``, default 0: each goal is approached at a constant speed, so the
-        servos follow the stream without overshooting it). Returns the measured positions as a
-        ``Trajectory`` (t from the start of the run), or False if refused (the reason is
-        printed)."""
+    def replay(self, trajectory: Trajectory, rate_hz: float,
+               wp_moving_time: float | None, wp_accel_time: float | None,
+               move_to_start: Callable[[np.ndarray], bool]) -> Trajectory | bool:
+        """Run a joint ``Trajectory`` (see ``Arm.replay``): checked as a whole (MoveRefused),
+        ``move_to_start(q)`` (the Arm's checked move; False stops here), then streamed."""
         if not isinstance(trajectory, Trajectory):
             raise TypeError(f"trajectory must be a rx150lab.trajectory.Trajectory (from record, "
                             f"joint_trajectory, polynomial_trajectory ...), not "
                             f"{arguments.show(trajectory)}")
-        n = self.model.n_joints
+        drive = self.drive
+        n = drive.model.n_joints
         if trajectory.n_joints != n:
             raise ValueError(f"trajectory has {trajectory.n_joints} joints; the arm has {n} "
-                             f"({', '.join(self.model.joint_names)})")
+                             f"({', '.join(drive.model.joint_names)})")
         rate = _rate(rate_hz)
         if trajectory.duration > MAX_DURATION_S:
             raise ValueError(f"trajectory lasts {trajectory.duration:g} s; at most "
                              f"{MAX_DURATION_S:g} s can be replayed at once")
-        wp_mt, wp_at = self._timing(2.0 / rate if wp_moving_time is None else wp_moving_time,
+        wp_mt, wp_at = drive.timing(2.0 / rate if wp_moving_time is None else wp_moving_time,
                                     0.0 if wp_accel_time is None else wp_accel_time)
         times = np.arange(0.0, trajectory.duration + 0.5 / rate, 1.0 / rate)
         times[-1] = min(times[-1], trajectory.duration)
         Q = trajectory.at(trajectory.t[0] + times)
-        with self._faults():
-            try:
-                self._require_torque("replay a trajectory")
-                self._check_stream(trajectory)
-            except MoveRefused as exc:
-                return self._refuse(exc)
-            if not self.set_joint_positions(Q[0], moving_time=moving_time):
+        with drive.faults():
+            drive.require_torque("replay a trajectory")
+            self.check_stream(trajectory)
+            if not move_to_start(Q[0]):
                 return False
-            return self._stream(times, Q, wp_mt, wp_at, measure=True)
+            return self.stream(times, Q, wp_mt, wp_at, measure=True)
 
-    def follow(self, leader, duration: float = 10.0, rate_hz: float = 100.0, *,
+    def follow(self, leader: Drive, duration: float = 10.0, rate_hz: float = 100.0, *,
                teach: bool = True, record: bool = False) -> FollowStats:
-        """Copy ``leader``'s joint positions onto this arm every 1/rate_hz s of servo time, for
-        ``duration`` s. With ``teach`` the leader's torque goes off first (move it by hand). Each
-        goal is clamped to the limits, slowed to the velocity limits, and held back where it
-        would put this arm into the table or its base. ``record`` keeps both arms' positions
-        (one more read per cycle)."""
-        from .core import Arm
-
-        if not isinstance(leader, Arm):
-            raise TypeError(f"leader must be an Arm, not {arguments.show(leader)}")
-        if leader is self:
+        """Copy ``leader``'s joint positions onto this arm (see ``Arm.follow``); MoveRefused
+        with this arm's torque off."""
+        if not isinstance(leader, Drive):
+            raise TypeError(f"leader must be an Arm's Drive, not {arguments.show(leader)}")
+        if leader is self.drive:
             raise ValueError("an arm cannot follow itself: give the other arm as leader")
         duration, rate = _duration(duration), _rate(rate_hz)
         if not isinstance(teach, bool) or not isinstance(record, bool):
             raise TypeError("teach and record must be True or False")
-        with self._faults(), leader._faults():
-            try:
-                self._require_torque("follow")
-            except MoveRefused as exc:
-                self._refuse(exc)
-                return FollowStats(0, 0.0, 0.0, math.nan, math.nan, math.nan, 0, 0)
-            if teach and leader._torque:
+        with self.drive.faults(), leader.faults():
+            self.drive.require_torque("follow")
+            if teach and leader.torque_enabled:
                 leader.torque_off()
             return self._follow_loop(leader, duration, rate, record)
 
-    def _follow_loop(self, leader, duration: float, rate: float, record: bool) -> FollowStats:
+    def _follow_loop(self, leader: Drive, duration: float, rate: float,
+                     record: bool) -> FollowStats:
+        drive = self.drive
         period = 1.0 / rate
-        lim = self.limits
+        lim = drive.limits
         lo = np.maximum(lim.lower, lim.servo_lower)
         hi = np.minimum(lim.upper, lim.servo_upper)
-        goal = self._commands.copy()
+        goal = drive.commands
         timer, k, last = TickTimer(), 0, 0.0
         latencies, limited, held = [], 0, 0
         lead_rec, follow_rec = ([], []), ([], [])
         try:
-            self._write_profile(*self._timing(2 * period, 0.0))
+            drive.write_profile(*drive.timing(2 * period, 0.0))
             while True:
                 w0 = time.perf_counter()
                 regs = leader.bus.sync_read_registers(
@@ -260,32 +257,30 @@ class Teaching:
                 limited += bool(np.any(np.abs(target - goal) > reach))
                 cand = goal + step
                 try:
-                    safety.check_clearance([0.0], cand[None], self.base_pose, q_start=goal,
+                    safety.check_clearance([0.0], cand[None], drive.base_pose, q_start=goal,
                                            margin=FOLLOW_CLEARANCE)
                 except CollisionError:
                     held += 1
                 else:
-                    goal = cand
-                    self.bus.write_positions(self.joint_ids, goal)
-                    self._commands = goal
+                    goal = drive.send_goal(cand)
                 latencies.append(time.perf_counter() - w0)
                 if record:
                     if not lead_rec[0] or now > lead_rec[0][-1]:
                         lead_rec[0].append(now)
                         lead_rec[1].append(regs["present_position"])
                         follow_rec[0].append(now)
-                        follow_rec[1].append(self.bus.read_positions(self.joint_ids))
+                        follow_rec[1].append(drive.bus.read_positions(drive.joint_ids))
                 last = now
                 if now >= duration:
                     break
                 k = max(k + 1, math.floor(now * rate) + 1)
-                self._pause(max(0.001, min(k * period, duration) - now))   # at least a tick
+                drive.idle(max(0.001, min(k * period, duration) - now))   # at least a tick
         except BaseException:
-            self._halt()
+            drive.halt()
             raise
         finally:
-            self._write_profile(*self._timing(None, None))
-        names = self.model.joint_names
+            drive.restore_profile()
+        names = drive.model.joint_names
         trajs = [Trajectory.from_samples(t, np.array(q), joint_names=names)
                  if record and len(t) else None for t, q in (lead_rec, follow_rec)]
         n = len(latencies)

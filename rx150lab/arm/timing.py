@@ -9,7 +9,9 @@ So the same code runs at any simulator speed, and a recording's timestamps are s
 Between two reads the Arm pauses with ``make_pause(clock)``: ``time.sleep`` on a real arm, a
 shorter sleep on a simulator running faster than real time, and ``clock.advance`` on a
 ``ManualClock`` (time then passes only while the Arm waits: deterministic, and as fast as the
-host can go).
+host can go). Where a wait costs no wall time but each look at the servos is a packet (a
+ManualClock, or a sandbox whose sleeps only move its own clock on: ``set_waits_are_free``), the
+Arm reads a move or the fingers only when it needs to.
 
 >>> t = TickTimer()
 >>> t.feed(32.760), t.feed(0.005), t.feed(1.005)   # the 15-bit ms counter wraps at 32.768 s
@@ -20,19 +22,53 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 from .errors import ServoClockStopped
 
-__all__ = ["TickTimer", "make_pause", "clock_speed", "TICK_WRAP", "STALL_WALL_S"]
+__all__ = ["TickTimer", "make_pause", "clock_speed", "set_waits_are_free", "waits_are_free",
+           "waits_free", "TICK_WRAP", "STALL_WALL_S", "GUARD_PERIOD_S"]
 
 #: the Realtime Tick counts 0..32767 ms, then starts over
 TICK_WRAP = 32768
 #: wall seconds without a tick change after which the servos' clock is declared stopped
 STALL_WALL_S = 5.0
-#: True where a wait costs no wall time (the grader's sandbox, whose sleeps only move its own
-#: clock on): the Arm then reads a move as seldom as on a ManualClock
-WAITS_ARE_FREE = False
+#: how often the gripper's finger limits are checked while the Arm waits (Interbotix's 50 Hz
+#: finger timer)
+GUARD_PERIOD_S = 0.02
+#: whether every wait of this process costs no wall time (``set_waits_are_free``)
+_waits_are_free = False
+
+
+def set_waits_are_free(flag: bool) -> bool:
+    """Say whether waits cost no wall time in this process (a sandbox whose ``time.sleep`` only
+    moves its own clock on): the Arm then reads a move as seldom as on a ManualClock. Returns
+    the previous setting.
+
+    >>> before = set_waits_are_free(True); waits_are_free(), set_waits_are_free(before)
+    (True, True)
+    """
+    global _waits_are_free
+    if not isinstance(flag, bool):
+        raise TypeError(f"flag must be True or False, not {flag!r}")
+    before, _waits_are_free = _waits_are_free, flag
+    return before
+
+
+def waits_are_free() -> bool:
+    """Whether ``set_waits_are_free(True)`` is in force."""
+    return _waits_are_free
+
+
+@contextmanager
+def waits_free(flag: bool = True) -> Iterator[None]:
+    """``set_waits_are_free(flag)`` for the ``with`` block, the previous setting after it."""
+    before = set_waits_are_free(flag)
+    try:
+        yield
+    finally:
+        set_waits_are_free(before)
 
 
 class TickTimer:

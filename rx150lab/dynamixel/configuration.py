@@ -158,10 +158,28 @@ class Configuration:
                                            hi=moving_time / 2, unit="s",
                                            hint=f"at most half of moving_time={moving_time:g} s",
                                            errors=ARGUMENT_ERRORS)
+        self.set_profile_ms(ids, units.seconds_to_profile_ms(moving_time),
+                            units.seconds_to_profile_ms(accel_time))
+
+    def set_profile_ms(self, ids: Ids, velocity_ms: int, acceleration_ms: int = 0) -> None:
+        """Time-based profile in the registers' own unit: Profile Velocity (the move's time)
+        and Profile Acceleration (the ramp), whole ms, 0..32737. A ramp over half the move is
+        clipped so by the firmware (``servo_profile.time_based_profile``).
+
+        >>> from rx150lab.dynamixel import ServoBus
+        >>> bus = ServoBus("sim"); bus.set_profile_type(1, "time")
+        >>> bus.set_profile_ms(1, 1500, 200); bus.read(1, "profile_velocity")
+        1500
+        """
+        velocity_ms = arguments.integer(velocity_ms, "velocity_ms", "a time in whole ms", lo=0,
+                                        hi=TIME_BASED_PROFILE_MAX_MS, errors=ARGUMENT_ERRORS)
+        acceleration_ms = arguments.integer(acceleration_ms, "acceleration_ms",
+                                            "a time in whole ms", lo=0,
+                                            hi=TIME_BASED_PROFILE_MAX_MS, errors=ARGUMENT_ERRORS)
         ids = self._ids(ids)
         self._require_profile_type(ids, time_based=True)
-        self.sync_write(ids, "profile_acceleration", units.seconds_to_profile_ms(accel_time))
-        self.sync_write(ids, "profile_velocity", units.seconds_to_profile_ms(moving_time))
+        self.sync_write(ids, "profile_acceleration", acceleration_ms)
+        self.sync_write(ids, "profile_velocity", velocity_ms)
 
     def set_velocity_profile(self, ids: Ids, velocity: float, acceleration: float = 0.0) -> None:
         """Velocity-based profile: move at up to ``velocity`` rad/s with ``acceleration`` rad/s²

@@ -332,7 +332,7 @@ def install(path: str, fast: bool = True) -> SubmissionTime:
     try:   # polling a move every 10 ms costs round trips, not waiting: poll as on a ManualClock
         from rx150lab.arm import timing
 
-        timing.WAITS_ARE_FREE = True
+        timing.set_waits_are_free(True)
     except ImportError:
         pass
     return clock
