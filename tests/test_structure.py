@@ -273,7 +273,15 @@ def test_set_waits_are_free_takes_a_flag_only():
 def test_the_drive_refuses_an_unchecked_goal(arm):
     from rx150lab.arm import JointLimitError
 
-    with pytest.raises(JointLimitError):
-        arm.drive.send_goal(np.array([0.0, 0.0, 1.8, 0.0, 0.0]))
-    with pytest.raises(JointLimitError):
-        arm.drive.write_goal(np.array([0.0, 0.0, 1.8, 0.0, 0.0]), 1.0, 0.3)
+    sent = arm.bus.transactions
+    for bad in ([0.0, 0.0, 1.8, 0.0, 0.0], [0.0, float("nan"), 0.0, 0.0, 0.0]):
+        with pytest.raises(JointLimitError):
+            arm.drive.send_goal(np.array(bad))
+        with pytest.raises(ValueError):
+            arm.drive.write_goal(bad, 1.0, 0.3)
+    for short in ([0.0, 0.0, 0.0], np.zeros(6)):
+        with pytest.raises(ValueError, match="joint"):
+            arm.drive.send_goal(short)
+        with pytest.raises(ValueError, match="joint"):
+            arm.drive.write_goal(short, 1.0, 0.3)
+    assert arm.bus.transactions == sent

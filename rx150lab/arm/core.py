@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike
 
 from .. import arguments, ik
 from ..dynamixel.errors import ServoError
-from ..kinematics import _refuse_huge_angles, fk, pose_from_components, reachable_yaw
+from ..kinematics import fk, pose_from_components, reachable_yaw
 from ..model import RX150, ArmModel
 from ..trajectory import CartesianPathError, TrajectoryError, cartesian_line
 from . import connect, gripper
@@ -313,13 +313,6 @@ class Arm:
 
     # -- joint moves -----------------------------------------------------------------------------
 
-    def _joint_vector(self, q, name: str) -> np.ndarray:
-        n = self.model.n_joints
-        what = f"{n} joint angles in rad, {', '.join(self.model.joint_names)}"
-        a = arguments.real_array(q, name, (n,), what)
-        _refuse_huge_angles(a, name, f"{name} holds the {what}")
-        return a
-
     @_servo_faults
     def set_joint_positions(self, joint_positions: ArrayLike, moving_time: float | None = None,
                             accel_time: float | None = None, blocking: bool = True) -> bool:
@@ -327,7 +320,7 @@ class Arm:
         current trajectory time, which a value given here replaces for later moves, as in
         Interbotix's API). Returns True when the move was sent (and, with ``blocking``, finished);
         a refused move prints why and returns False."""
-        q = self._joint_vector(joint_positions, "joint_positions")
+        q = self.drive.joint_vector(joint_positions, "joint_positions")
         return self._move(q, moving_time, accel_time, arguments.flag(blocking, "blocking"))
 
     @_servo_faults
@@ -408,7 +401,7 @@ class Arm:
         solution exists it prints why and returns the closest attempt with False."""
         T = arguments.pose_matrix(T_sd, "T_sd")
         q0 = self.drive.commands if custom_guess is None else \
-            self._joint_vector(custom_guess, "custom_guess")
+            self.drive.joint_vector(custom_guess, "custom_guess")
         execute = arguments.flag(execute, "execute")
         res = ik.solve(T, q0=q0)
         if not res.success:

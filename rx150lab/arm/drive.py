@@ -43,6 +43,7 @@ from ..dynamixel.bus import ServoBus
 from ..dynamixel.configuration import MAX_PROFILE_TIME
 from ..dynamixel.control_table import OPERATING_MODES
 from ..dynamixel.errors import ServoError, ServoHardwareError
+from ..kinematics import _refuse_huge_angles
 from ..model import ArmModel
 from ..servo_profile import time_based_profile
 from ..units import seconds_to_profile_ms
@@ -439,7 +440,7 @@ class Drive:
     def plan_move(self, q: ArrayLike, moving_time_s: float, accel_time_s: float) -> PlannedMove:
         """Check a move to ``q`` from where the joints are (limits, speeds, the table and the
         base along its path) without sending it; MoveRefused says why not."""
-        goal = safety.joint_goal(q, self.limits)
+        goal = self.checked_goal(self.joint_vector(q))
         q0 = self._start_of_move()
         # the user's accel_time: the speed check clips it as the servo does, and its fix says
         # which moving_time would do with the ramp asked for
@@ -461,14 +462,28 @@ class Drive:
         self._commands = move.goal
         return move
 
+    def joint_vector(self, q: ArrayLike, name: str = "q") -> np.ndarray:
+        """``q`` as the arm's joint angles (rad, one per joint), or an error saying what is
+        wrong with it."""
+        n = self.model.n_joints
+        what = f"{n} joint angles in rad, {', '.join(self.model.joint_names)}"
+        a = arguments.real_array(q, name, (n,), what)
+        _refuse_huge_angles(a, name, f"{name} holds the {what}")
+        return a
+
     def checked_goal(self, q: ArrayLike) -> np.ndarray:
-        """``q`` inside the joint and servo limits (``safety.joint_goal``), or JointLimitError."""
+        """``q`` (one angle per joint) inside the joint and servo limits (``safety.joint_goal``:
+        NaN and angles beyond a limit are JointLimitError)."""
+        shape = np.shape(q)
+        if shape != (len(self.joint_ids),):
+            raise ValueError(f"a goal holds one angle per joint ({len(self.joint_ids)}), not "
+                             f"shape {shape}")
         return safety.joint_goal(q, self.limits)
 
     def send_goal(self, q: ArrayLike) -> np.ndarray:
-        """One streamed goal: checked against the limits and sent with the profile the joints
-        hold (the stream's path was checked as a whole before)."""
-        goal = safety.joint_goal(q, self.limits)
+        """One streamed goal: checked against the limits (``checked_goal``) and sent with the
+        profile the joints hold (the stream's path was checked as a whole before)."""
+        goal = self.checked_goal(q)
         self.bus.write_positions(self.joint_ids, goal)
         self._commands = goal
         return goal
