@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import inspect
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,40 @@ KNOWN_CYCLES = [
 #: where no object reads another's underscore fields, and how many such reads are tolerated
 PUBLIC_ONLY = ["arm", "interbotix.py"]
 MAX_PRIVATE_READS = 0
+
+
+#: the Arm's public API (Interbotix's names, and the course's): each method's parameters, None
+#: for an attribute or property; composing the Arm out of parts must keep every one
+ARM_API = {
+    "T_sb": None, "accel_time": None, "all_ids": None, "base_pose": None, "bus": None,
+    "gripper": None, "group_info": None, "ids": None, "joint_ids": None, "limits": None,
+    "model": None, "moving_time": None, "on_exit": None, "speed": None, "strict": None,
+    "world": None,
+    "capture_joint_positions": (), "close": (), "get_ee_pose": (), "get_ee_pose_command": (),
+    "get_joint_commands": (), "get_joint_positions": (), "get_joint_velocities": (),
+    "torque_off": (), "torque_on": (),
+    "follow": ("leader", "duration", "rate_hz", "teach", "record"),
+    "get_single_joint_command": ("joint_name",),
+    "go_to_home_pose": ("moving_time", "accel_time", "blocking"),
+    "go_to_sleep_pose": ("moving_time", "accel_time", "blocking"),
+    "pause": ("seconds",),
+    "reboot": ("joint",),
+    "record": ("duration", "rate_hz"),
+    "replay": ("trajectory", "rate_hz", "wp_moving_time", "wp_accel_time", "moving_time"),
+    "second_on_bus": ("first", "ids", "base_pose", "options"),
+    "second_on_port": ("first", "port", "base_pose", "options"),
+    "set_ee_cartesian_trajectory": ("x", "y", "z", "roll", "pitch", "yaw", "moving_time",
+                                    "wp_moving_time", "wp_accel_time", "wp_period"),
+    "set_ee_pose_components": ("x", "y", "z", "roll", "pitch", "yaw", "custom_guess", "execute",
+                               "moving_time", "accel_time", "blocking"),
+    "set_ee_pose_matrix": ("T_sd", "custom_guess", "execute", "moving_time", "accel_time",
+                           "blocking"),
+    "set_joint_positions": ("joint_positions", "moving_time", "accel_time", "blocking"),
+    "set_single_joint_position": ("joint_name", "position", "moving_time", "accel_time",
+                                  "blocking"),
+    "set_trajectory_time": ("moving_time", "accel_time"),
+    "wait_until_stopped": ("timeout",),
+}
 
 
 def _modules() -> dict[str, Path]:
@@ -218,6 +253,19 @@ def test_the_arm_is_composed_not_mixed_in(arm):
     # the Arm's state is the Drive's, not a copy of it
     assert arm.bus is arm.drive.bus and arm.limits is arm.drive.limits
     assert arm.model is arm.drive.model
+
+
+def test_the_arm_keeps_its_public_api(arm):
+    for name, params in ARM_API.items():
+        assert hasattr(arm, name), name
+        if params is not None:
+            got = tuple(p for p in inspect.signature(getattr(arm, name)).parameters)
+            assert got == params, (name, got)
+    for prop in ("moving_time", "accel_time"):    # assignable, as plain attributes were
+        setattr(arm, prop, 0.5)
+        assert getattr(arm, prop) == 0.5
+    with pytest.raises(ValueError):
+        arm.moving_time = -1.0
 
 
 @pytest.mark.parametrize("mt, at", [(2.0, 0.3), (0.3, 0.3), (1.0, 0.8), (0.0015, 0.0), (0.3, 0.1)])

@@ -26,7 +26,7 @@ from .. import arguments, ik
 from ..dynamixel.errors import ServoError
 from ..kinematics import fk, pose_from_components, reachable_yaw
 from ..model import RX150, ArmModel
-from ..trajectory import CartesianPathError, TrajectoryError, cartesian_line
+from ..trajectory import CartesianPathError, Trajectory, TrajectoryError, cartesian_line
 from . import connect, gripper
 from .drive import POLL_S, Drive, check_timing
 from .errors import ArmError, IKFailed, MoveRefused, MoveTimeout
@@ -473,15 +473,15 @@ class Arm:
 
     # -- teach mode, streaming, leader-follower (``Teaching``) ---------------------------------
 
-    def record(self, duration: float, rate_hz: float = 100.0):
+    def record(self, duration: float, rate_hz: float = 100.0) -> Trajectory:
         """Joint positions every 1/rate_hz s of servo time for ``duration`` s: a ``Trajectory``
         (t from 0, in servo time; velocities by finite differences). For teach mode, turn
         torque off first and move the arm by hand."""
         return self.teaching.record(duration, rate_hz)
 
-    def replay(self, trajectory, rate_hz: float = 50.0,
+    def replay(self, trajectory: Trajectory, rate_hz: float = 50.0,
                wp_moving_time: float | None = None, wp_accel_time: float | None = None,
-               moving_time: float | None = None):
+               moving_time: float | None = None) -> Trajectory | bool:
         """Run a joint ``Trajectory`` (recorded, or planned in ``rx150lab.trajectory``) on the
         arm: first a checked move to its start (``moving_time``: the trajectory time), then one
         goal every 1/rate_hz s of servo time (profile ``wp_moving_time``, default 2/rate_hz,
