@@ -294,6 +294,24 @@ def test_a_move_writes_its_profile_once_and_the_servo_holds_it(arm, monkeypatch)
     assert writes == [(arm.joint_ids, 1500, 200)]
 
 
+def test_the_bus_takes_a_profile_in_ms_and_checks_it():
+    from rx150lab.dynamixel import ServoAccessError, ServoBus
+    from rx150lab.dynamixel.errors import ArgumentError, ArgumentTypeError
+
+    bus = ServoBus("sim")
+    bus.set_profile_type(1, "time")
+    bus.set_profile_ms(1, 1500, 200)
+    assert (bus.read(1, "profile_velocity"), bus.read(1, "profile_acceleration")) == (1500, 200)
+    bus.set_profile(1, 0.3, 0.1)            # seconds go the same way, converted once
+    assert (bus.read(1, "profile_velocity"), bus.read(1, "profile_acceleration")) == (300, 100)
+    for bad in ((1.5, 200), (32738, 0), (-1, 0), (1000, True)):
+        with pytest.raises((ArgumentError, ArgumentTypeError), match="ms"):
+            bus.set_profile_ms(1, *bad)
+    bus.set_profile_type(2, "velocity")     # there the values would mean a velocity
+    with pytest.raises(ServoAccessError, match="time"):
+        bus.set_profile_ms(2, 1000, 100)
+
+
 def test_free_waits_read_a_move_less_often():
     a = Arm(on_exit="hold")    # real time: a 10 ms poll is 10 ms of wall time, whatever the load
     try:
