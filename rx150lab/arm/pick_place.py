@@ -70,7 +70,7 @@ def grasp_height(size: float, centre_z: float) -> float:
     >>> round(grasp_height(0.04, 0.02), 4)      # the pads reach 27.6 mm below the centre
     0.0326
     """
-    body = arm_body()
+    body = arm_body(arm.model)
     return max(centre_z, body.fingers_back + TABLE_MARGIN + 0.003)
 
 
