@@ -4,7 +4,9 @@ a student can act on.
 ``open_port("sim")`` is a ``rx150lab.sim.SimPortHandler``, a ``dynamixel_sdk.PortHandler`` whose
 wire is the simulated RX150 (``rx150lab.sim``), so ``PacketHandler``, ``GroupSyncRead`` and
 friends run unchanged, exactly the code path that drives the real arm. Any other name opens the
-real serial device.
+real serial device (``COM5``, ``/dev/cu.usbserial-*``, ``/dev/ttyUSB0``), and a pyserial URL
+(``socket://127.0.0.1:8150``, a simulator served by ``rx150lab sim --tcp 8150``) a
+``UrlPortHandler``.
 
 >>> import dynamixel_sdk as sdk
 >>> port = open_port("sim")
@@ -16,11 +18,11 @@ from __future__ import annotations
 
 import errno
 import numbers
-import os
 
 import dynamixel_sdk as sdk
 import serial
 
+from .. import platform_support
 from .errors import (
     ArgumentError,
     ArgumentTypeError,
@@ -29,6 +31,8 @@ from .errors import (
     PortNotFound,
     PortPermissionDenied,
 )
+from .port_names import check_port_name
+from .url_port import UrlPortHandler, is_url
 
 __all__ = ["open_port", "reopen_port", "available_serial_ports", "SDK_BAUD_RATES"]
 
@@ -50,8 +54,9 @@ def _ports_hint() -> str:
     found = available_serial_ports()
     if found:
         return f"Serial ports on this computer: {', '.join(found)}."
-    return ("No serial ports were found at all: check that the U2D2 is plugged in (its LED is "
-            "on) and, on Windows, that the FTDI driver is installed.")
+    driver = " and that the FTDI driver is installed" if platform_support.is_windows() else ""
+    return (f"No serial ports were found at all: check that the U2D2 is plugged in (its LED is "
+            f"on){driver}.")
 
 
 def _classify(exc: Exception) -> int | None:
@@ -64,7 +69,7 @@ def _classify(exc: Exception) -> int | None:
         return errno.ENOENT
     if "PermissionError" in text or "Access is denied" in text:
         # On Windows a COM port another program holds reports "Access is denied".
-        return errno.EBUSY if os.name == "nt" else errno.EACCES
+        return errno.EBUSY if platform_support.is_windows() else errno.EACCES
     return None
 
 
@@ -72,10 +77,9 @@ def _open_error(name: str, baud_rate: int, exc: Exception) -> PortError:
     code = _classify(exc)
     if code in (errno.ENOENT, errno.ENODEV, errno.ENXIO):
         return PortNotFound(
-            f"there is no serial port {name!r} ({exc}). {_ports_hint()} The U2D2 usually appears "
-            f"as /dev/ttyUSB0 (Linux), /dev/tty.usbserial-* (macOS) or COM3..COM9 (Windows); "
-            f"Interbotix's udev rule names it /dev/ttyDXL. Or use open_port('sim') for the "
-            f"simulated arm.")
+            f"there is no serial port {name!r} ({exc}). {_ports_hint()} "
+            f"{platform_support.serial_port_help()} Or use open_port('sim') for the simulated "
+            f"arm.")
     if code in (errno.EACCES, errno.EPERM):
         return PortPermissionDenied(
             f"permission denied opening {name!r} ({exc}). On Linux, add yourself to the dialout "
@@ -91,11 +95,17 @@ def _open_error(name: str, baud_rate: int, exc: Exception) -> PortError:
 
 
 def _open_real(name: str, baud_rate: int) -> sdk.PortHandler:
-    port = sdk.PortHandler(name)
+    port = UrlPortHandler(name) if is_url(name) else sdk.PortHandler(check_port_name(name))
     port.baudrate = baud_rate
     try:
         ok = port.openPort()
-    except (serial.SerialException, OSError) as exc:
+    except (serial.SerialException, OSError, ValueError) as exc:
+        if is_url(name):
+            raise PortNotFound(
+                f"could not open {name!r} ({exc}). For a simulator served over TCP, start it "
+                f"first (`rx150lab sim --tcp PORT` in another terminal) and give the port it "
+                f"printed; pyserial URLs are socket://HOST:PORT, rfc2217://HOST:PORT, "
+                f"loop://") from exc
         raise _open_error(name, baud_rate, exc) from exc
     if not ok:
         raise PortError(f"could not open {name!r}: the DYNAMIXEL SDK does not support "

@@ -26,21 +26,28 @@ Linux and macOS only.
 from __future__ import annotations
 
 import errno
-import fcntl
 import os
 import platform
 import select
 import struct
 import sys
-import termios
 import threading
 import time
-import tty
 import weakref
+
+try:
+    import fcntl
+    import termios
+    import tty
+except ImportError as exc:  # Windows
+    raise ImportError(
+        "rx150lab.sim.pty serves the simulator on a pseudo-terminal, which this OS does not "
+        "have (Windows). Serve it on a loopback TCP port instead (rx150lab.sim.tcp, `rx150lab "
+        "sim --tcp 8150`), or use the simulator in-process: Arm(), open_port('sim')") from exc
 
 from .. import arguments
 from .clock import speed_of
-from .wire import BITS_PER_BYTE
+from .relay import relay
 
 __all__ = ["PtyServer", "serve_pty", "read_baud_rate", "DEFAULT_BAUD_RATE"]
 
@@ -79,7 +86,10 @@ def read_baud_rate(fd: int) -> int | None:
         speed = termios.tcgetattr(fd)[5]
     except termios.error:
         return None
-    return _SPEEDS.get(speed) or None
+    if speed in _SPEEDS:
+        return _SPEEDS[speed]
+    # macOS (and the BSDs) store the rate itself, also for rates without a B constant
+    return speed if sys.platform == "darwin" and speed > 0 else None
 
 
 def _close_fds(fds: list[int]) -> None:
@@ -125,7 +135,8 @@ class PtyServer:
             # Raw, as a U2D2: no echo, no line editing, no CR/LF or XON/XOFF translation.
             tty.setraw(self._slave)
             attrs = termios.tcgetattr(self._slave)
-            attrs[4] = attrs[5] = termios.B1000000
+            # macOS has no B1000000 constant: its speeds are the rates themselves
+            attrs[4] = attrs[5] = getattr(termios, "B1000000", DEFAULT_BAUD_RATE)
             termios.tcsetattr(self._slave, termios.TCSANOW, attrs)
             os.set_blocking(self._master, False)
             # We keep our slave fd open so the master never sees a hang-up (EIO) between clients.
@@ -187,19 +198,10 @@ class PtyServer:
         self.bytes_in += len(data)
         baud = self.current_baud_rate()
         self.baud_rate = baud
-        t = time.monotonic() + len(data) * BITS_PER_BYTE / baud / self._speed
-        try:
-            replies = self.bus.process(data, baud)
-        except Exception as exc:  # noqa: BLE001 - a simulator bug must not kill the port
-            self.errors.append(exc)
-            return
-        for reply in replies:
-            if self.pace_wire:
-                t += (reply.return_delay_s + len(reply.data) * BITS_PER_BYTE / baud) / self._speed
-                delay = t - time.monotonic()
-                if delay > 0 and self._stop.wait(delay):
-                    return
-            self._write_all(bytes(reply.data))
+        error = relay(self.bus, data, baud, self._speed, self.pace_wire, self._write_all,
+                      self._stop)
+        if error is not None:
+            self.errors.append(error)
 
     def _write_all(self, data: bytes) -> None:
         view = memoryview(data)

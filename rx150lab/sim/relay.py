@@ -1,0 +1,38 @@
+"""One request through a simulated bus and its replies back, as a byte stream server relays it.
+
+The pseudo-terminal server (``pty``) and the TCP server (``tcp``) both hand the bytes a program
+wrote to ``bus.process`` and write the status packets back; with ``pace_wire`` each reply waits
+for the wire time of the request and of the replies before it, plus each servo's Return Delay
+Time, all divided by the clock's speed (a faster simulator has a faster wire).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+
+from .wire import BITS_PER_BYTE
+
+__all__ = ["relay"]
+
+
+def relay(bus, data: bytes, baud: int, speed: float, pace_wire: bool,
+          write: Callable[[bytes], None], stop: threading.Event) -> BaseException | None:
+    """Pass ``data`` to ``bus`` at ``baud`` and ``write`` each reply; returns the exception the
+    simulator raised (the server keeps serving), else None. Stops early once ``stop`` is set."""
+    t = time.monotonic() + len(data) * BITS_PER_BYTE / baud / speed
+    try:
+        replies = bus.process(data, baud)
+    except Exception as exc:  # noqa: BLE001 - a simulator bug must not kill the server
+        return exc
+    for reply in replies:
+        if pace_wire:
+            t += (reply.return_delay_s + len(reply.data) * BITS_PER_BYTE / baud) / speed
+            delay = t - time.monotonic()
+            if delay > 0 and stop.wait(delay):
+                return None
+        if stop.is_set():
+            return None
+        write(bytes(reply.data))
+    return None
