@@ -2,8 +2,8 @@
 
 What the DYNAMIXEL Wizard does for one servo at a time on Windows, from any shell: scan a bus,
 read a servo's control table, change IDs and baud rates, reboot a tripped servo; plus ``info
---model`` (the RX150 model the course uses) and ``sim`` (a simulated RX150 on a pseudo-terminal
-that any DYNAMIXEL program can open like a U2D2).
+--model`` (the RX150 model the course uses) and ``sim`` (a simulated RX150 on a pseudo-terminal,
+or with ``--tcp PORT`` on a loopback TCP port, that any DYNAMIXEL program can open like a U2D2).
 
 Every servo command takes ``--port`` (default ``sim``: a fresh simulated arm, or the one whose
 EEPROM ``--eeprom FILE`` keeps) and ``--baud``. It never shows a traceback for anything typed:
@@ -471,37 +471,35 @@ def _configure_sim(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speed", metavar="X", type=parse_speed, default=1.0,
                    help="run the simulated servos X times faster than real time (default 1: a "
                         "1 s move takes 1 s; their Realtime Tick counts simulated ms)")
+    p.add_argument("--tcp", metavar="PORT", type=_tcp_port, default=None,
+                   help="serve on 127.0.0.1:PORT instead of a pseudo-terminal (Windows; e.g. "
+                        "8150, 0 for any free port); open it as socket://127.0.0.1:PORT")
 
 
-@command("sim", "serve a simulated RX150 on a pseudo-terminal (prints its path first)",
+def _tcp_port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a TCP port: give 0-65535, e.g. 8150 "
+                                         "(0 picks a free one)")
+    return value
+
+
+@command("sim", "serve a simulated RX150 on a pseudo-terminal, or --tcp PORT (prints where)",
          _configure_sim, servo_options=False)
 def _sim(args: argparse.Namespace) -> int:
-    import signal
-    import threading
+    from .sim import WallClock, simulated_rx150
+    from .sim.serving import NO_PTY_HELP, can_serve, serve_until_stopped
 
-    from .sim import WallClock, serve_pty, simulated_rx150
-
+    if not can_serve(args.tcp):
+        print(f"error: {NO_PTY_HELP}", file=sys.stderr)
+        return EXIT_ERROR
     clock = WallClock(speed=args.speed)
     bus = simulated_rx150(clock=clock, eeprom_path=args.eeprom) if args.eeprom else \
         simulated_rx150(clock=clock)
-    stop = threading.Event()
-    # Ctrl-C and SIGTERM are how the server is meant to stop: a clean exit 0, no traceback.
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT,
-                                                                       signal.SIGTERM)}
-    try:
-        with serve_pty(bus) as server:
-            print(server.path, flush=True)
-            faster = f", {args.speed:g}x real time" if args.speed != 1.0 else ""
-            print(f"Serving a simulated RX150 (IDs 1-6, 1 Mbps{faster}) on {server.path}; open "
-                  f"it like a U2D2, e.g. `rx150lab scan --port {server.path}`. Ctrl-C stops.",
-                  file=sys.stderr, flush=True)
-            while not stop.wait(0.2):
-                pass
-            print(f"Stopped serving {server.path}.", file=sys.stderr, flush=True)
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-    return 0
+    return serve_until_stopped(bus, args.tcp, args.speed)
 
 
 # --- the demo and the course tools (each in its own module, loaded when used) ---------------
@@ -545,7 +543,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"rx150lab {__version__}")
     servo = argparse.ArgumentParser(add_help=False)
     servo.add_argument("--port", type=_port_name, default="sim",
-                       help="serial port (/dev/ttyUSB0, /dev/ttyDXL, COM5) or sim (default)")
+                       help="serial port (COM5, /dev/cu.usbserial-*, /dev/ttyUSB0), "
+                            "socket://HOST:PORT, or sim (default)")
     servo.add_argument("--baud", type=parse_baud, default=1_000_000,
                        help="the bus's baud rate (default 1M, the Interbotix setting)")
     servo.add_argument("--eeprom", metavar="FILE", type=_eeprom_file, default=None,
@@ -611,6 +610,9 @@ def _run(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``rx150lab`` with ``argv`` (default: the process's arguments); the exit status."""
+    from .platform_support import console_safe
+
+    console_safe()  # a console that cannot show '≥' or '°' gets '>=' and ' deg', not a crash
     try:
         try:
             return _run(build_parser(), argv)

@@ -20,7 +20,6 @@ b'>= -> OK'
 from __future__ import annotations
 
 import codecs
-import importlib.util
 import subprocess
 import sys
 
@@ -75,7 +74,13 @@ def has_pty() -> bool:
     """Whether this Python can make pseudo-terminals (Linux, macOS; not Windows)."""
     if is_windows():
         return False
-    return all(importlib.util.find_spec(m) is not None for m in ("termios", "tty", "fcntl"))
+    try:
+        import fcntl  # noqa: F401
+        import termios  # noqa: F401
+        import tty  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 def example_port() -> str:

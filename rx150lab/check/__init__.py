@@ -25,6 +25,7 @@ import sys
 from collections.abc import Iterator, Mapping
 from typing import Any
 
+from ..platform_support import console_safe
 from .core import (
     VISIBILITIES,
     Check,
@@ -112,6 +113,7 @@ def check(name: str, namespace: Mapping[str, Any] | None = None, *,
     ``ChecksFailed`` when any check fails.
     """
     checks = public_checks(name)
+    console_safe()  # '✗' in a Windows console that cannot show it: 'X', not a crash
     if os.environ.get(GRADING_ENV):
         print(f"check({name!r}): skipped while grading (the grader runs every check itself)")
         return CheckResults()

@@ -84,8 +84,10 @@ def _usage(args) -> None:
     if args.checks and not os.path.isdir(args.checks):
         raise ValueError(f"--checks {args.checks}: no such folder")
     if args.sandbox_user:
-        import pwd
-
+        try:
+            import pwd
+        except ImportError:  # Windows: grading refuses there anyway, see platforms.refusal
+            raise ValueError("--sandbox-user needs Linux, where the grader runs") from None
         try:
             pwd.getpwnam(args.sandbox_user)
         except KeyError:
@@ -127,6 +129,12 @@ def run(args: argparse.Namespace) -> int:
             print(f"wrote {args.gradescope_zip} (Gradescope autograder for lab {suite.lab})")
     if not args.submissions:
         return 0
+    from .platforms import refusal
+
+    refused = refusal()
+    if refused:  # no sandbox for untrusted code on this OS: nothing is run
+        print(f"error: not grading on this computer: {refused}", file=sys.stderr)
+        return 1
     limits = Limits(timeout_s=args.timeout, cell_timeout_s=args.cell_timeout,
                     memory_bytes=int(args.memory * 2**30), sandbox_user=args.sandbox_user)
     try:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import pwd
 import secrets
 import shutil
 import tempfile
@@ -256,6 +255,8 @@ def _summarise_cells(run: _Run) -> None:
 def _sandbox_ids(user: str | None) -> tuple[int | None, int | None]:
     if user is None or os.geteuid() != 0:
         return None, None
+    import pwd  # POSIX only; grading as root happens on Linux
+
     entry = pwd.getpwnam(user)
     return entry.pw_uid, entry.pw_gid
 

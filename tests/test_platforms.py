@@ -1,0 +1,202 @@
+"""Windows and macOS as a student's laptop has them, emulated on Linux.
+
+Each test runs Python in a subprocess in which the POSIX-only modules Windows lacks (fcntl, pty,
+termios, tty, resource, grp, pwd) cannot be imported, and ``sys.platform`` says "win32" or
+"darwin", then drives what a student and a lab use: the Arm on the simulator, the world, the
+viewer, the Interbotix shim, the public checks, ``rx150lab --help``, ``sim`` and ``grade``. So
+a Linux-only import or branch on a student's path fails here, not on a student's laptop.
+
+What the emulation cannot change: the standard library chooses its OS half at import (os,
+subprocess, pathlib, multiprocessing, asyncio), and so does pyserial, so those are imported
+before the block (on Windows pyserial imports its win32 backend, which needs none of these
+modules); rx150lab and every other library are imported after it.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+POSIX_ONLY = ("fcntl", "pty", "termios", "tty", "resource", "grp", "pwd")
+PLATFORMS = {"windows": "win32", "macos": "darwin"}
+
+_PRELUDE = f"""
+import importlib.abc, sys, sysconfig
+import serial, serial.tools.list_ports   # pyserial's own per-OS backend, chosen first
+sysconfig.get_paths(); sysconfig.get_config_vars()   # cached before sys.platform changes
+# standard-library modules that pick their OS half at import (as os and subprocess did)
+import asyncio, ctypes.util, mimetypes, multiprocessing.connection, multiprocessing.pool, \
+    multiprocessing.reduction, platform, selectors, shutil, socket, tempfile, uuid, webbrowser
+BLOCKED = {set(POSIX_ONLY)!r}
+
+class Blocker(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in BLOCKED:
+            raise ModuleNotFoundError(f"No module named {{name!r}}", name=name)
+        return None
+
+for _m in [m for m in sys.modules if m.split(".")[0] in BLOCKED]:
+    del sys.modules[_m]
+sys.meta_path.insert(0, Blocker())
+assert not any(m.startswith("rx150lab") for m in sys.modules)
+sys.platform = PLATFORM
+"""
+
+
+def run_as(os_name: str, code: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    """Run ``code`` in a fresh Python that looks like ``os_name`` (see the module docstring)."""
+    prelude = f"PLATFORM = {PLATFORMS[os_name]!r}\n" + _PRELUDE
+    return subprocess.run([sys.executable, "-c", prelude + textwrap.dedent(code)],
+                          capture_output=True, text=True, encoding="utf-8", timeout=timeout,
+                          cwd=ROOT)
+
+
+def _ok(proc: subprocess.CompletedProcess) -> str:
+    assert proc.returncode == 0, f"exit {proc.returncode}\n{proc.stdout}\n{proc.stderr}"
+    assert "Traceback" not in proc.stderr, proc.stderr
+    return proc.stdout
+
+
+def test_the_blocker_blocks(tmp_path):
+    # the emulation itself: each POSIX-only module fails to import, and a test of it can fail
+    proc = run_as("windows", f"""
+        for name in {POSIX_ONLY!r}:
+            try:
+                __import__(name)
+            except ModuleNotFoundError:
+                print("blocked", name)
+        print(sys.platform)
+    """)
+    out = _ok(proc)
+    assert out.split() == [w for n in POSIX_ONLY for w in ("blocked", n)] + ["win32"]
+
+
+@pytest.mark.parametrize("os_name", sorted(PLATFORMS))
+def test_a_student_script_runs_without_posix_modules(os_name, tmp_path):
+    html = tmp_path / "arm.html"
+    out = _ok(run_as(os_name, f"""
+        from rx150lab import Arm, Viewer
+        from rx150lab.sim import World
+        from rx150lab.interbotix import InterbotixManipulatorXS
+        from rx150lab.check import check
+        from rx150lab.dynamixel import open_port, ServoBus
+
+        arm = Arm(speed="max")
+        arm.world.add_block("red", position=(0.22, 0.08))
+        arm.set_ee_pose_components(x=0.25, z=0.15, pitch=0.5)
+        x = arm.get_ee_pose()[0, 3]
+        print("x", round(float(x), 3))
+        Viewer(arm).export_html({str(html)!r})
+        bot = InterbotixManipulatorXS("rx150", "arm", "gripper", port="sim", speed="max")
+        bot.arm.go_to_home_pose()
+        print("world", type(World()).__name__, ServoBus(open_port("sim")).ping(1).model_name)
+        print("modules", sorted(m for m in sys.modules if m in {POSIX_ONLY!r}))
+    """))
+    assert "x 0.25" in out
+    assert "world World XM430-W350" in out
+    assert "modules []" in out
+    assert html.stat().st_size > 10_000 and "<html" in html.read_text(encoding="utf-8")[:2000]
+
+
+def _lab_definitions(lab: str) -> str:
+    """The solution notebook's imports, functions and constants (what check() calls)."""
+    nb = json.loads(next((ROOT / "solutions").glob(f"{lab}_*.ipynb")).read_text("utf-8"))
+    keep = []
+    for cell in nb["cells"]:
+        if cell["cell_type"] != "code":
+            continue
+        for node in ast.parse("".join(cell["source"])).body:
+            if isinstance(node, (ast.Import, ast.ImportFrom, ast.FunctionDef, ast.ClassDef)):
+                keep.append(ast.unparse(node))
+    return "\n".join(keep)
+
+
+@pytest.mark.parametrize("os_name", sorted(PLATFORMS))
+def test_the_public_checks_pass_on_the_solutions(os_name):
+    out = _ok(run_as(os_name, f"""
+        ns = {{}}
+        exec(compile({_lab_definitions("01")!r}, "<lab 01>", "exec"), ns)
+        from rx150lab.check import check
+        results = check("lab01", ns)
+        print("result", sum(r.passed for r in results), len(results))
+    """, timeout=300))
+    passed, total = out.split("result")[-1].split()
+    assert int(total) > 0 and passed == total, out
+
+
+def test_the_command_line_on_windows():
+    out = _ok(run_as("windows", """
+        from rx150lab.cli import main
+        assert main(["--help"]) == 0
+        for cmd in (["demo", "--help"], ["lab", "--help"], ["grade", "--help"],
+                    ["scan", "--ids", "1-6"]):
+            print("status", cmd[0], main(cmd))
+        print("sim", main(["sim"]))
+    """))
+    assert "usage: rx150lab" in out
+    for cmd in ("demo", "lab", "grade", "scan"):
+        assert f"status {cmd} 0" in out
+    assert "6 servo(s) found" in out
+    assert "sim 1" in out
+
+
+def test_sim_on_windows_says_what_works_instead():
+    proc = run_as("windows", "from rx150lab.cli import main; sys.exit(main(['sim']))")
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert "pseudo-terminal" in proc.stderr
+    assert "rx150lab sim --tcp 8150" in proc.stderr and "Arm()" in proc.stderr
+
+
+@pytest.mark.parametrize("os_name", sorted(PLATFORMS))
+def test_grade_refuses_student_code_where_it_cannot_be_contained(os_name, tmp_path):
+    sub = tmp_path / "alice.ipynb"
+    sub.write_text(json.dumps({"cells": [], "metadata": {}, "nbformat": 4,
+                               "nbformat_minor": 5}), encoding="utf-8")
+    zip_path = tmp_path / "autograder.zip"
+    proc = run_as(os_name, f"""
+        from rx150lab.cli import main
+        sys.exit(main(["grade", "--lab", "01", "--out", {str(tmp_path / "out")!r},
+                       "--gradescope-zip", {str(zip_path)!r}, {str(sub)!r}]))
+    """)
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert "not grading on this computer" in proc.stderr and "Gradescope" in proc.stderr
+    assert zip_path.stat().st_size > 0            # the autograder is built: no student code
+    assert not (tmp_path / "out" / "grades.csv").exists()
+
+
+def test_tcp_simulator_reaches_the_stock_sdk_on_windows():
+    out = _ok(run_as("windows", """
+        import dynamixel_sdk as sdk
+        from rx150lab.sim import simulated_rx150
+        from rx150lab.sim.tcp import serve_tcp
+        from rx150lab.dynamixel import open_port
+        with serve_tcp(simulated_rx150()) as server:
+            port = open_port(server.url)
+            ph = sdk.PacketHandler(2.0)
+            print("ping", ph.ping(port, 4)[:2])
+            port.closePort()
+    """))
+    assert "ping (1060, 0)" in out
+
+
+def test_cli_output_survives_a_console_that_cannot_show_it():
+    # a Windows console redirected to a file writes cp1252, which has no '≥' or '→'
+    proc = subprocess.run([sys.executable, "-m", "rx150lab.cli", "info", "--model"],
+                          capture_output=True, env={**_env(), "PYTHONIOENCODING": "ascii"},
+                          timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert b"deg" in proc.stdout and b"Traceback" not in proc.stderr
+
+
+def _env() -> dict:
+    import os
+
+    return {k: v for k, v in os.environ.items() if k != "PYTHONIOENCODING"}
