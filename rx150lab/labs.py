@@ -53,7 +53,7 @@ def _digest(path: Path) -> str:
 
 def _manifest(folder: Path) -> dict[str, str]:
     try:
-        data = json.loads((folder / MANIFEST).read_text())
+        data = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
         return {str(k): str(v) for k, v in data.items()} if isinstance(data, dict) else {}
     except (OSError, ValueError):
         return {}   # none yet, or damaged: then no copy counts as unchanged (nothing updated)
@@ -83,7 +83,8 @@ def sync_labs(source: Path, folder: Path) -> list[str]:
                               f"is {src}: rename yours and run this again to get it")
                 continue
         copied[src.name] = new
-    (folder / MANIFEST).write_text(json.dumps(copied, indent=1, sort_keys=True) + "\n")
+    (folder / MANIFEST).write_text(json.dumps(copied, indent=1, sort_keys=True) + "\n",
+                                  encoding="utf-8")
     return report
 
 

@@ -154,22 +154,25 @@ def test_sim_on_windows_says_what_works_instead():
     assert "rx150lab sim --tcp 8150" in proc.stderr and "Arm()" in proc.stderr
 
 
-@pytest.mark.parametrize("os_name", sorted(PLATFORMS))
+@pytest.mark.parametrize("os_name", [pytest.param("windows", marks=pytest.mark.slow), "macos"])
 def test_grade_refuses_student_code_where_it_cannot_be_contained(os_name, tmp_path):
     sub = tmp_path / "alice.ipynb"
     sub.write_text(json.dumps({"cells": [], "metadata": {}, "nbformat": 4,
                                "nbformat_minor": 5}), encoding="utf-8")
     zip_path = tmp_path / "autograder.zip"
+    build = ["--gradescope-zip", str(zip_path)] if os_name == "windows" else []
     proc = run_as(os_name, f"""
         from rx150lab.cli import main
         sys.exit(main(["grade", "--lab", "01", "--out", {str(tmp_path / "out")!r},
-                       "--gradescope-zip", {str(zip_path)!r}, {str(sub)!r}]))
+                       *{build!r}, {str(sub)!r}]))
     """)
     assert proc.returncode == 1, proc.stderr
     assert "Traceback" not in proc.stderr
     assert "not grading on this computer" in proc.stderr and "Gradescope" in proc.stderr
-    assert zip_path.stat().st_size > 0            # the autograder is built: no student code
-    assert not (tmp_path / "out" / "grades.csv").exists()
+    assert ("no fork" if os_name == "windows" else "macOS does not have") in proc.stderr
+    if build:   # the autograder is built all the same: that runs no student code
+        assert zip_path.stat().st_size > 0
+    assert not (tmp_path / "out").exists()
 
 
 def test_tcp_simulator_reaches_the_stock_sdk_on_windows():

@@ -130,7 +130,7 @@ def test_open_errors_are_classified(exc, expected):
 
 
 def test_windows_access_denied_means_busy(monkeypatch):
-    monkeypatch.setattr(port_module.os, "name", "nt")
+    monkeypatch.setattr("rx150lab.platform_support.system", lambda: "windows")
     exc = serial.SerialException("could not open port 'COM5': PermissionError(13, 'Access is "
                                  "denied.', None, 5)")
     assert type(port_module._open_error("COM5", 1_000_000, exc)) is PortBusy

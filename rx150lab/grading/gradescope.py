@@ -158,7 +158,7 @@ def run_autograder(root: str | Path) -> int:
     results = root / "results" / "results.json"
     results.parent.mkdir(parents=True, exist_ok=True)
     try:
-        config = json.loads((root / "source" / CONFIG).read_text())
+        config = json.loads((root / "source" / CONFIG).read_text(encoding="utf-8"))
         lab = config["lab"]
         notebooks = sorted(p for p in (root / "submission").rglob("*.ipynb")
                            if ".ipynb_checkpoints" not in p.parts)
@@ -178,7 +178,8 @@ def run_autograder(root: str | Path) -> int:
             batch = grade_batch(lab, [notebook], out, checks_dir=root / "source" / "grading",
                                 limits=limits, progress=False)
             result = batch.results[0]
-            data = json.loads((Path(out) / result.name / "results.json").read_text())
+            results_json = Path(out) / result.name / "results.json"
+            data = json.loads(results_json.read_text(encoding="utf-8"))
         if len(notebooks) > 1:
             data["output"] += (f"\n(Graded {notebook.name}; you submitted {len(notebooks)} "
                                f"notebooks.)")

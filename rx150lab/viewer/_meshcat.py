@@ -35,6 +35,8 @@ with warnings.catch_warnings():
     import umsgpack
     import zmq
 
+from ..platform_support import detached
+
 __all__ = ["ViewerError", "ViewerServerError", "plain", "pack", "pack_transform",
            "transform_command", "viewer_js", "ZmqLink",
            "mc_geometry", "mc_animation"]
@@ -159,10 +161,11 @@ class ZmqLink:
         try:
             self.proc = subprocess.Popen(
                 [sys.executable, "-u", "-m", "rx150lab.viewer._server"],
-                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=log, env=env,
-                # its own session: interrupting a notebook cell (SIGINT to the group) must not
-                # take the server down; the watchdog ends it when we are gone
-                start_new_session=True)
+                # stdin: a pipe we never write, whose end tells the server we are gone
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, env=env,
+                # its own session (process group on Windows): interrupting a notebook cell
+                # must not take the server down; its watchdogs end it when we are gone
+                **detached())
         finally:
             log.close()
         self._closed = False
@@ -212,7 +215,7 @@ class ZmqLink:
 
     def log_tail(self, n: int = 2000) -> str:
         try:
-            text = self.log_path.read_text(errors="replace")
+            text = self.log_path.read_text(encoding="utf-8", errors="replace")
         except OSError:
             return "(no log)"
         return text[-n:].strip() or "(empty)"
@@ -286,5 +289,6 @@ def _kill(proc: subprocess.Popen) -> None:
         proc.wait(timeout=10)
     except subprocess.TimeoutExpired:  # pragma: no cover - a process that ignores SIGKILL
         pass
-    if proc.stdout is not None and not proc.stdout.closed:
-        proc.stdout.close()
+    for pipe in (proc.stdin, proc.stdout):
+        if pipe is not None and not pipe.closed:
+            pipe.close()

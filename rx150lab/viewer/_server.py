@@ -56,9 +56,22 @@ def _watch_parent(parent: int) -> None:
             os._exit(0)
 
 
+def _watch_stdin() -> None:
+    # The viewer holds our stdin pipe open: its end means the viewer is gone, on every OS
+    # (Windows does not reparent an orphan, so getppid() alone never changes there).
+    try:
+        while sys.stdin.buffer.read(4096):
+            pass
+    except (OSError, ValueError):
+        pass
+    os._exit(0)
+
+
 def main() -> None:
     parent = os.getppid()
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    if sys.stdin is not None and not sys.stdin.isatty():
+        threading.Thread(target=_watch_stdin, daemon=True).start()
     bridge = LocalBridge(host="127.0.0.1")
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)

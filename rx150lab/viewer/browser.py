@@ -20,6 +20,8 @@ import time
 import urllib.request
 from pathlib import Path
 
+from ..platform_support import detached
+
 __all__ = ["CHROMIUM_ARGS", "chromium_path", "launch_chromium", "jupyterlab", "free_port",
            "open_notebook", "this_python_kernelspec", "SCENE_JS"]
 
@@ -92,7 +94,7 @@ def this_python_kernelspec(data_dir) -> Path:
     spec.mkdir(parents=True, exist_ok=True)
     (spec / "kernel.json").write_text(json.dumps({
         "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
-        "display_name": "Python 3 (ipykernel)", "language": "python"}))
+        "display_name": "Python 3 (ipykernel)", "language": "python"}), encoding="utf-8")
     return Path(data_dir)
 
 
@@ -125,14 +127,15 @@ def jupyterlab(root_dir, timeout_s: float = 90.0, app: str = "jupyterlab"):
            f"--{lab}.check_for_updates_class=jupyterlab.NeverCheckForUpdate",
            f"--{lab}.news_url=None"]
     proc = subprocess.Popen(cmd, cwd=root, env=env, stdout=log, stderr=subprocess.STDOUT,
-                            stdin=subprocess.DEVNULL, start_new_session=True)
+                            stdin=subprocess.DEVNULL, **detached())
     url = f"http://127.0.0.1:{port}/"
     try:
         deadline = time.monotonic() + timeout_s
         while True:
             if proc.poll() is not None:
+                log_text = (private / "jupyter.log").read_text(encoding="utf-8", errors="replace")
                 raise RuntimeError(f"jupyter lab exited with code {proc.returncode}:\n"
-                                   f"{(private / 'jupyter.log').read_text()[-3000:]}")
+                                   f"{log_text[-3000:]}")
             try:
                 with urllib.request.urlopen(url + "api/status", timeout=2) as r:
                     json.loads(r.read())
@@ -154,13 +157,20 @@ def _children(pid: int) -> list[int]:
     out = []
     for stat in Path("/proc").glob("[0-9]*/stat"):
         with contextlib.suppress(OSError, ValueError, IndexError):
-            fields = stat.read_text().rsplit(")", 1)[1].split()
+            fields = stat.read_text(encoding="ascii").rsplit(")", 1)[1].split()
             if int(fields[1]) == pid:
                 out.append(int(stat.parent.name))
     return out
 
 
 def _stop_group(proc: subprocess.Popen) -> None:
+    if not hasattr(os, "killpg"):  # Windows: no process groups to signal, no /proc
+        proc.terminate()
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(timeout=15)
+        if proc.poll() is None:
+            proc.kill()
+        return
     kernels = _children(proc.pid)
     if proc.poll() is None:
         with contextlib.suppress(ProcessLookupError):

@@ -1,0 +1,76 @@
+"""pytest plugin (``-p platform_skips`` in pyproject.toml): tests of what one OS lacks are
+skipped there, saying why, instead of failing on a student's or a CI runner's machine.
+
+- The grader runs student code on Linux only (a fork server, Landlock, prctl, /proc): its tests
+  are skipped on macOS and Windows, where ``rx150lab grade`` refuses to run submissions.
+- Pseudo-terminals (``rx150lab sim``, ``serve_pty``), ``fork``, ``termios`` and SIGALRM exist on
+  Linux and macOS, not on Windows.
+- ``/proc`` and ``sched_*`` exist on Linux only.
+
+A test is judged by its module (the grader's) or by what its code and its fixtures' code use,
+so a new test that opens a pty is skipped on Windows without anyone remembering to mark it.
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+import re
+
+import pytest
+
+from rx150lab.platform_support import system
+
+#: modules that test the grader or need it: Linux only
+GRADER_MODULES = {"test_grading", "test_grading_checks", "test_grading_gallery",
+                  "test_grading_lanes", "test_zygote_preload"}
+GRADER_REASON = ("the grader runs student code on Linux only (fork server, Landlock, /proc); "
+                 "rx150lab grade refuses it on this OS")
+_LINUX = (re.compile(r"/proc\b|sched_\w+affinity|grade_batch|grade_submission|ForkServer|"
+                     r"landlock|Sandbox\(|\"grade\", \"--lab\"|'grade', '--lab'"),
+          "uses what only Linux has (/proc, CPU affinity, or the grader's Linux sandbox)")
+_POSIX = (re.compile(r"serve_pty|PtyServer|openpty|termios|\bimport pty\b|os\.fork\b|/dev/pts|"
+                     r"SIGALRM|setitimer|killpg|\"sim\"\]|'sim'\]"),
+          "needs pseudo-terminals, fork or SIGALRM, which Windows does not have")
+
+
+def _source(obj) -> str:
+    try:
+        return inspect.getsource(obj)
+    except (OSError, TypeError):
+        return ""
+
+
+def skip_reason(module: str, sources: list[str], os_name: str) -> str | None:
+    """Why a test (in ``module``, whose code and fixtures' code are ``sources``) cannot run on
+    ``os_name``, or None."""
+    if os_name == "linux":
+        return None
+    if module in GRADER_MODULES:
+        return GRADER_REASON
+    text = "\n".join(sources)
+    pattern, reason = _LINUX
+    if pattern.search(text):
+        return reason
+    pattern, reason = _POSIX
+    if os_name == "windows" and pattern.search(text):
+        return reason
+    return None
+
+
+def pytest_collection_modifyitems(config, items):
+    # RX150LAB_TEST_AS_OS=windows: judge as on Windows (how this plugin's own test checks it)
+    os_name = os.environ.get("RX150LAB_TEST_AS_OS") or system()
+    if os_name == "linux":
+        return
+    for item in items:
+        function = getattr(item, "function", None)
+        sources = [_source(function)]
+        info = getattr(item, "_fixtureinfo", None)
+        for defs in (info.name2fixturedefs.values() if info else ()):
+            sources += [_source(d.func) for d in defs]
+        module = item.module.__name__.rpartition(".")[2] if getattr(item, "module", None) \
+            else ""
+        reason = skip_reason(module, sources, os_name)
+        if reason:
+            item.add_marker(pytest.mark.skip(reason=f"{os_name}: {reason}"))
