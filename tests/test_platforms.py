@@ -203,3 +203,98 @@ def _env() -> dict:
     import os
 
     return {k: v for k, v in os.environ.items() if k != "PYTHONIOENCODING"}
+
+
+# -- port names, per OS (in-process: check_port_name takes the OS to judge for) --------------
+
+@pytest.mark.parametrize("name, os_name", [
+    ("COM5", "windows"), ("com12", "windows"), ("\\\\.\\COM10", "windows"),
+    ("/dev/cu.usbserial-FT4NQ7XD", "macos"), ("/dev/tty.usbserial-FT4NQ7XD", "macos"),
+    ("/dev/ttyUSB0", "linux"), ("/dev/ttyACM1", "linux"), ("/dev/ttyDXL", "linux"),
+    ("/dev/serial/by-id/usb-FTDI_USB__-__Serial_Converter_FT4NQ7XD-if00-port0", "linux"),
+    ("/dev/pts/7", "linux"), ("/dev/ttys003", "macos"), ("socket://127.0.0.1:8150", "windows"),
+])
+def test_each_os_accepts_its_own_port_names(name, os_name):
+    from rx150lab.dynamixel.port_names import check_port_name
+
+    assert check_port_name(name, os_name) == name
+
+
+@pytest.mark.parametrize("name, os_name, error, words", [
+    ("COM5", "linux", "PortNotFound", ["Windows name", "/dev/ttyUSB0"]),
+    ("COM5", "macos", "PortNotFound", ["Windows name", "ls /dev/cu.*"]),
+    ("/dev/ttyUSB0", "windows", "PortNotFound", ["no /dev", "Device Manager"]),
+    ("COM0", "windows", "ArgumentError", ["from COM1"]),
+    ("COM", "windows", "ArgumentError", ["e.g. 'COM5'"]),
+    ("ttyUSB0", "linux", "ArgumentError", ["'/dev/ttyUSB0'"]),
+    ("cu.usbserial-FT4NQ7XD", "macos", "ArgumentError", ["'/dev/cu.usbserial-FT4NQ7XD'"]),
+    ("/dev/ttyUSB", "linux", "ArgumentError", ["/dev/ttyUSB0"]),
+    (" COM5", "windows", "ArgumentError", ["spaces", "'COM5'"]),
+])
+def test_a_wrong_port_name_says_what_this_os_calls_it(name, os_name, error, words):
+    from rx150lab.dynamixel import errors
+    from rx150lab.dynamixel.port_names import check_port_name
+
+    with pytest.raises(getattr(errors, error)) as info:
+        check_port_name(name, os_name)
+    for w in words:
+        assert w in str(info.value)
+
+
+def test_an_absent_port_names_the_os_way_to_find_it(monkeypatch):
+    from rx150lab.dynamixel import PortNotFound, open_port
+
+    with pytest.raises(PortNotFound, match=r"ls /dev/ttyUSB\*"):
+        open_port("/dev/ttyUSB97")
+    for os_name, words in (("windows", "Device Manager"), ("macos", "ls /dev/cu.*")):
+        monkeypatch.setattr("rx150lab.platform_support.system", lambda o=os_name: o)
+        with pytest.raises(PortNotFound) as info:
+            open_port("/dev/ttyUSB97" if os_name == "macos" else "COM97")
+        assert words in str(info.value)
+
+
+def test_an_arm_on_another_os_port_name_is_refused_before_opening():
+    from rx150lab import Arm
+    from rx150lab.dynamixel import PortNotFound
+
+    with pytest.raises(PortNotFound, match="Windows name"):
+        Arm("COM5")
+
+
+# -- the console, and this suite's own platform skips ----------------------------------------
+
+def test_console_safe_writes_ascii_where_the_encoding_cannot():
+    import io
+
+    from rx150lab.platform_support import console_safe
+
+    raw = io.BytesIO()
+    stream = io.TextIOWrapper(raw, encoding="cp1252")
+    console_safe(stream)
+    stream.write("x ≥ 0.5 → ok ✓, 30° \u00b5s\n")
+    stream.flush()
+    assert raw.getvalue() == "x >= 0.5 -> ok OK, 30\u00b0 \u00b5s\n".encode("cp1252")
+    utf8 = io.TextIOWrapper(io.BytesIO(), encoding="utf-8")
+    console_safe(utf8)
+    assert utf8.errors == "strict"   # a console that shows everything is left alone
+
+
+@pytest.mark.parametrize("os_name", sorted(PLATFORMS))
+def test_tests_of_what_an_os_lacks_are_skipped_there_with_a_reason(os_name):
+    import os
+
+    modules = ["tests/test_pty.py", "tests/test_grading_lanes.py", "tests/test_model.py"]
+    proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-n", "0", "-rs",
+                           "-p", "no:cacheprovider", *modules],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "RX150LAB_TEST_AS_OS": os_name})
+    assert proc.returncode == 0, proc.stdout[-3000:]
+    skipped = [line for line in proc.stdout.splitlines() if line.startswith("SKIPPED")]
+    assert any("test_grading_lanes.py" in s and "Linux only" in s for s in skipped)
+    pty_reasons = {s.split(": ", 2)[-1] for s in skipped if "test_pty.py" in s}
+    if os_name == "windows":
+        assert any("pseudo-terminals" in r for r in pty_reasons)
+    else:   # macOS has pseudo-terminals: only the tests that look in /proc are skipped
+        assert pty_reasons and all("/proc" in r for r in pty_reasons)
+        assert " passed" in proc.stdout
+    assert not any("test_model.py" in s for s in skipped)
