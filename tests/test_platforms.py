@@ -131,20 +131,23 @@ def test_the_public_checks_pass_on_the_solutions(os_name):
     assert int(total) > 0 and passed == total, out
 
 
-def test_the_command_line_on_windows():
-    out = _ok(run_as("windows", """
+@pytest.mark.parametrize("os_name", sorted(PLATFORMS))
+def test_the_command_line(os_name, tmp_path):
+    labs, page = tmp_path / "labs", tmp_path / "demo.html"
+    out = _ok(run_as(os_name, f"""
         from rx150lab.cli import main
         assert main(["--help"]) == 0
-        for cmd in (["demo", "--help"], ["lab", "--help"], ["grade", "--help"],
-                    ["scan", "--ids", "1-6"]):
+        for cmd in (["grade", "--help"], ["scan", "--ids", "1-6"], ["info", "2"],
+                    ["lab", "--copy-only", "--dir", {str(labs)!r}],
+                    ["demo", "--speed", "max", "--html", {str(page)!r}]):
             print("status", cmd[0], main(cmd))
-        print("sim", main(["sim"]))
-    """))
+    """, timeout=300))
     assert "usage: rx150lab" in out
-    for cmd in ("demo", "lab", "grade", "scan"):
+    for cmd in ("grade", "scan", "info", "lab", "demo"):
         assert f"status {cmd} 0" in out
-    assert "6 servo(s) found" in out
-    assert "sim 1" in out
+    assert "6 servo(s) found" in out and "placed: block at" in out
+    assert len(list(labs.glob("0[0-5]_*.ipynb"))) == 6
+    assert page.stat().st_size > 10_000
 
 
 def test_sim_on_windows_says_what_works_instead():
@@ -279,6 +282,7 @@ def test_console_safe_writes_ascii_where_the_encoding_cannot():
     assert utf8.errors == "strict"   # a console that shows everything is left alone
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("os_name", sorted(PLATFORMS))
 def test_tests_of_what_an_os_lacks_are_skipped_there_with_a_reason(os_name):
     import os
