@@ -47,6 +47,14 @@ for _m in [m for m in sys.modules if m.split(".")[0] in BLOCKED]:
 sys.meta_path.insert(0, Blocker())
 assert not any(m.startswith("rx150lab") for m in sys.modules)
 sys.platform = PLATFORM
+if PLATFORM == "win32":   # what Windows' os and signal modules do not have
+    import os, signal
+    for _mod, _names in ((os, ("fork", "killpg", "setsid", "getpgid", "geteuid", "getuid")),
+                         (signal, ("SIGALRM", "alarm", "setitimer", "getitimer",
+                                   "ITIMER_REAL"))):
+        for _name in _names:
+            if hasattr(_mod, _name):
+                delattr(_mod, _name)
 """
 
 
@@ -62,6 +70,31 @@ def _ok(proc: subprocess.CompletedProcess) -> str:
     assert proc.returncode == 0, f"exit {proc.returncode}\n{proc.stdout}\n{proc.stderr}"
     assert "Traceback" not in proc.stderr, proc.stderr
     return proc.stdout
+
+
+def test_a_runaway_check_is_stopped_without_sigalrm():
+    # Windows has no SIGALRM: the self-checks stop an endless loop with a timer thread instead
+    out = _ok(run_as("windows", """
+        import signal
+        assert not hasattr(signal, "setitimer")
+        from rx150lab.check.core import Check, run_check
+        from rx150lab.check.verify import close
+
+        def spin(x):
+            while True:
+                pass
+
+        r = run_check(Check("spin", "spin", args=(1,), verify=close(1.0), timeout_s=0.3),
+                      {"spin": spin})
+        print("spin", r.passed, r.message)
+        r = run_check(Check("quick", "f", args=(1,), verify=close(2.0), timeout_s=0.3),
+                      {"f": lambda x: 2 * x})
+        print("quick", r.passed)
+        import time; time.sleep(0.5)     # no stray interrupt arrives after a check that passed
+        print("after")
+    """))
+    assert "spin False" in out and "longer than 0.3 s" in out
+    assert "quick True" in out and "after" in out
 
 
 def test_the_blocker_blocks(tmp_path):

@@ -24,6 +24,7 @@ True
 
 from __future__ import annotations
 
+import _thread
 import contextlib
 import math
 import numbers
@@ -31,6 +32,7 @@ import os
 import signal
 import sysconfig
 import threading
+import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -244,9 +246,12 @@ def describe_exception(exc: BaseException) -> dict:
 def _time_limit(seconds: float):
     # SIGALRM interrupts a runaway loop in pure Python; only the main thread may set it (a
     # notebook kernel runs cells there). Elsewhere the call simply runs unbounded.
-    if threading.current_thread() is not threading.main_thread() or not hasattr(signal,
-                                                                                "setitimer"):
+    if threading.current_thread() is not threading.main_thread():
         yield
+        return
+    if not hasattr(signal, "setitimer"):  # Windows: no SIGALRM
+        with _time_limit_by_interrupt(seconds):
+            yield
         return
 
     def expire(_signum, _frame):
@@ -259,6 +264,35 @@ def _time_limit(seconds: float):
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
+
+
+@contextlib.contextmanager
+def _time_limit_by_interrupt(seconds: float):
+    # Where there is no SIGALRM, a timer thread interrupts the main thread as Ctrl-C would
+    # (a KeyboardInterrupt between two bytecodes); one that the timer did not cause is the
+    # user's own Ctrl-C and goes on up.
+    fired = threading.Event()
+
+    def expire():
+        fired.set()
+        _thread.interrupt_main()
+
+    timer = threading.Timer(seconds, expire)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    except KeyboardInterrupt:
+        if not fired.is_set():
+            raise
+        raise CheckTimeout(f"took longer than {seconds:g} s") from None
+    finally:
+        timer.cancel()
+        if fired.is_set():   # the interrupt may still be on its way: let it land here
+            try:
+                time.sleep(0.05)
+            except KeyboardInterrupt:
+                pass
 
 
 def failure(check, message: str) -> CheckResult:
