@@ -335,3 +335,35 @@ def test_tests_of_what_an_os_lacks_are_skipped_there_with_a_reason(os_name):
         assert pty_reasons and all("/proc" in r for r in pty_reasons)
         assert " passed" in proc.stdout
     assert not any("test_model.py" in s for s in skipped)
+
+
+def test_the_viewer_server_ends_when_its_parent_pipe_closes():
+    # Windows never reparents an orphan (getppid() keeps the dead parent's pid): the server
+    # must also end when the pipe its parent holds closes, with the parent still alive here
+    proc = subprocess.Popen([sys.executable, "-u", "-m", "rx150lab.viewer._server"], cwd=ROOT,
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL)
+    try:
+        lines = [proc.stdout.readline(), proc.stdout.readline()]
+        assert all(b"_url=" in line for line in lines), lines
+        assert proc.poll() is None
+        proc.stdin.close()
+        assert proc.wait(timeout=10) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stdout.close()
+
+
+@pytest.mark.parametrize("os_name", sorted(PLATFORMS))
+def test_the_viewer_server_path_starts_and_stops(os_name):
+    out = _ok(run_as(os_name, """
+        from rx150lab import Viewer
+        v = Viewer([0.0] * 5, mode="server")
+        print("url", v.url())
+        proc = v._backend.link.proc
+        v.close()
+        print("ended", proc.poll() is not None)
+    """))
+    assert "url http://127.0.0.1:" in out and "ended True" in out
