@@ -9,7 +9,9 @@ rx150lab runs on all three; the few places where they differ ask this module ins
 - ``console_safe(stream)``: make a console that cannot show '≥', '→' or '°' print ASCII instead
   of failing with UnicodeEncodeError (a Windows console redirected to a file is cp1252);
 - ``detached()``: ``subprocess.Popen`` options for a helper process that a Ctrl-C in its
-  parent's console must not stop (its own session on POSIX, its own process group on Windows).
+  parent's console must not stop (its own session on POSIX, its own process group on Windows);
+- ``replace_file(src, dst)``: ``os.replace`` that rides out Windows refusing to replace a file
+  another process (a reader, an antivirus scan) has open for a moment.
 
 >>> system() in ("windows", "macos", "linux", "other")
 True
@@ -20,11 +22,16 @@ b'>= -> OK'
 from __future__ import annotations
 
 import codecs
+import os
 import subprocess
 import sys
+import time
 
 __all__ = ["system", "is_windows", "is_macos", "is_linux", "has_pty", "serial_port_help",
-           "example_port", "console_safe", "detached", "ASCII_FALLBACKS"]
+           "example_port", "console_safe", "detached", "replace_file", "ASCII_FALLBACKS"]
+
+#: how long ``replace_file`` keeps trying on Windows before it gives up
+REPLACE_PATIENCE_S = 2.0
 
 #: How characters rx150lab prints are written where the console cannot show them.
 ASCII_FALLBACKS = {
@@ -135,3 +142,17 @@ def detached() -> dict:
     if is_windows():
         return {"creationflags": getattr(subprocess, "CREATE_NEW_PROCESS_GROUP", 0)}
     return {"start_new_session": True}
+
+
+def replace_file(src, dst) -> None:
+    """``os.replace(src, dst)``, atomic on every OS. Windows refuses it while another process
+    has ``dst`` open (PermissionError); there it is tried again for up to 2 s."""
+    deadline = time.monotonic() + REPLACE_PATIENCE_S
+    while True:
+        try:
+            os.replace(src, dst)
+            return
+        except PermissionError:
+            if not is_windows() or time.monotonic() > deadline:
+                raise
+            time.sleep(0.05)

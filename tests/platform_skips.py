@@ -3,8 +3,9 @@ skipped there, saying why, instead of failing on a student's or a CI runner's ma
 
 - The grader runs student code on Linux only (a fork server, Landlock, prctl, /proc): its tests
   are skipped on macOS and Windows, where ``rx150lab grade`` refuses to run submissions.
-- Pseudo-terminals (``rx150lab sim``, ``serve_pty``), ``fork``, ``termios``, SIGALRM and SIGKILL
-  exist on Linux and macOS, not on Windows (where ``os.kill(pid, 0)`` ends the process).
+- Pseudo-terminals (``rx150lab sim``, ``serve_pty``), ``fork``, ``termios``, SIGALRM, SIGKILL,
+  file modes (``chmod``) and ``/usr/bin`` exist on Linux and macOS, not on Windows (where
+  ``os.kill(pid, 0)`` ends the process).
 - ``/proc`` and ``sched_*`` exist on Linux only.
 
 A test is judged by its module (the grader's) or by what its code and its fixtures' code use,
@@ -30,8 +31,10 @@ _LINUX = (re.compile(r"/proc\b|sched_\w+affinity|grade_batch|grade_submission|Fo
                      r"landlock|Sandbox\(|\"grade\", \"--lab\"|'grade', '--lab'"),
           "uses what only Linux has (/proc, CPU affinity, or the grader's Linux sandbox)")
 _POSIX = (re.compile(r"serve_pty|PtyServer|openpty|termios|\bimport pty\b|os\.fork\b|/dev/pts|"
-                     r"SIGALRM|setitimer|killpg|SIGKILL|os\.kill\([\w.]+, 0\)|\"sim\"\]|'sim'\]"),
-          "needs pseudo-terminals, fork or SIGALRM, which Windows does not have")
+                     r"SIGALRM|setitimer|killpg|SIGKILL|os\.kill\([\w.]+, 0\)|\"sim\"\]|'sim'\]|"
+                     r"chmod\(|st_mode|geteuid|/bin/false|\"/usr/bin:/bin\""),
+          "needs what POSIX has and Windows does not (pseudo-terminals, fork, SIGALRM, file "
+          "modes, /usr/bin)")
 
 
 def _source(obj) -> str:

@@ -367,3 +367,32 @@ def test_the_viewer_server_path_starts_and_stops(os_name):
         print("ended", proc.poll() is not None)
     """))
     assert "url http://127.0.0.1:" in out and "ended True" in out
+
+
+@pytest.mark.parametrize("os_name, retries", [("windows", True), ("linux", False)])
+def test_replacing_a_file_rides_out_a_reader_on_windows(monkeypatch, tmp_path, os_name,
+                                                        retries):
+    import os
+
+    from rx150lab import platform_support
+
+    src, dst = tmp_path / "new", tmp_path / "old"
+    src.write_text("new", encoding="utf-8")
+    dst.write_text("old", encoding="utf-8")
+    real, refusals = os.replace, []
+
+    def held_open(a, b):   # as Windows answers while another process has dst open
+        if len(refusals) < 3:
+            refusals.append(b)
+            raise PermissionError(13, "Access is denied", str(b))
+        real(a, b)
+
+    monkeypatch.setattr(platform_support, "system", lambda: os_name)
+    monkeypatch.setattr(os, "replace", held_open)
+    if retries:
+        platform_support.replace_file(src, dst)
+        assert dst.read_text(encoding="utf-8") == "new" and len(refusals) == 3
+    else:
+        with pytest.raises(PermissionError):
+            platform_support.replace_file(src, dst)
+        assert len(refusals) == 1

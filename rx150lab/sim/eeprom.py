@@ -35,6 +35,7 @@ import warnings
 from pathlib import Path
 
 from ..dynamixel.control_table import EEPROM_LAST_ADDRESS
+from ..platform_support import replace_file
 from .servo import SimServo
 
 __all__ = ["EepromFile", "EepromFileError", "FORMAT"]
@@ -212,12 +213,12 @@ class EepromFile:
         fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp",
                                    dir=self.path.parent)
         try:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
+            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:  # one file, any OS
                 f.write(text)
                 f.flush()
                 os.fsync(f.fileno())
             os.chmod(tmp, mode)
-            os.replace(tmp, self.path)
+            replace_file(tmp, self.path)
         except BaseException:
             try:
                 os.unlink(tmp)
