@@ -160,6 +160,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from ..platform_support import console_safe
+
+    console_safe()  # check names such as 'q = π/2' in a console that cannot show them
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
     configure(parser)
     args = parser.parse_args(argv)
