@@ -35,8 +35,10 @@ class Clock(Protocol):
 
 
 class WallClock:
-    """Real time (``time.monotonic``), ``speed`` times faster: simulated seconds since the clock
-    was made are ``speed`` x the wall seconds. At speed 1 a goal with a 1 s profile takes 1 s.
+    """Real time (``time.perf_counter``), ``speed`` times faster: simulated seconds since the
+    clock was made are ``speed`` x the wall seconds. At speed 1 a goal with a 1 s profile takes
+    1 s. (``perf_counter``, not ``monotonic``: both are monotonic, but before Python 3.13
+    Windows' ``monotonic`` ticks in 15.6 ms steps, coarser than a servo's 1 ms.)
 
     >>> WallClock(speed=10).speed
     10.0
@@ -48,10 +50,10 @@ class WallClock:
 
     def __init__(self, speed: float = 1.0):
         self.speed = check_speed(speed)
-        self._start = time.monotonic()
+        self._start = time.perf_counter()
 
     def now(self) -> float:
-        return (time.monotonic() - self._start) * self.speed
+        return (time.perf_counter() - self._start) * self.speed
 
     def __repr__(self) -> str:
         return "WallClock()" if self.speed == 1.0 else f"WallClock(speed={self.speed:g})"

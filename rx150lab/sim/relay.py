@@ -21,7 +21,7 @@ def relay(bus, data: bytes, baud: int, speed: float, pace_wire: bool,
           write: Callable[[bytes], None], stop: threading.Event) -> BaseException | None:
     """Pass ``data`` to ``bus`` at ``baud`` and ``write`` each reply; returns the exception the
     simulator raised (the server keeps serving), else None. Stops early once ``stop`` is set."""
-    t = time.monotonic() + len(data) * BITS_PER_BYTE / baud / speed
+    t = time.perf_counter() + len(data) * BITS_PER_BYTE / baud / speed
     try:
         replies = bus.process(data, baud)
     except Exception as exc:  # noqa: BLE001 - a simulator bug must not kill the server
@@ -29,7 +29,7 @@ def relay(bus, data: bytes, baud: int, speed: float, pace_wire: bool,
     for reply in replies:
         if pace_wire:
             t += (reply.return_delay_s + len(reply.data) * BITS_PER_BYTE / baud) / speed
-            delay = t - time.monotonic()
+            delay = t - time.perf_counter()
             if delay > 0 and stop.wait(delay):
                 return None
         if stop.is_set():
