@@ -22,6 +22,7 @@ One job per module, each depending only on the ones before it:
 - ``rx150``: ``simulated_rx150``, the factory RX150 as the Interbotix driver leaves it
 - ``port``: ``SimPortHandler``, the bus behind a ``dynamixel_sdk.PortHandler``
 - ``pty``: ``serve_pty``, the bus on a pseudo-terminal (Linux, macOS)
+- ``tcp``: ``serve_tcp``, the bus on a loopback TCP port (every OS; ``socket://127.0.0.1:PORT``)
 - ``grasp``: blocks against arms inside each physics step: contacts, grasping, letting go
 - ``world``: ``World``, the table, blocks and several arms with base poses
 
