@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import ast
 import json
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import pytest
@@ -58,12 +60,20 @@ if PLATFORM == "win32":   # what Windows' os and signal modules do not have
 """
 
 
-def run_as(os_name: str, code: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    """Run ``code`` in a fresh Python that looks like ``os_name`` (see the module docstring)."""
+def _program(os_name: str, code: str, block: bool = True) -> list[str]:
+    """``python -c`` with the prelude: ``os_name``'s sys.platform, the POSIX-only modules
+    blocked (``block=False``: left in place, as macOS has them)."""
     prelude = f"PLATFORM = {PLATFORMS[os_name]!r}\n" + _PRELUDE
-    return subprocess.run([sys.executable, "-c", prelude + textwrap.dedent(code)],
-                          capture_output=True, text=True, encoding="utf-8", timeout=timeout,
-                          cwd=ROOT)
+    if not block:
+        prelude = prelude.replace(f"BLOCKED = {set(POSIX_ONLY)!r}", "BLOCKED = set()")
+    return [sys.executable, "-c", prelude + textwrap.dedent(code)]
+
+
+def run_as(os_name: str, code: str, timeout: float = 120,
+           block: bool = True) -> subprocess.CompletedProcess:
+    """Run ``code`` in a fresh Python that looks like ``os_name`` (see the module docstring)."""
+    return subprocess.run(_program(os_name, code, block), capture_output=True, text=True,
+                          encoding="utf-8", timeout=timeout, cwd=ROOT)
 
 
 def _ok(proc: subprocess.CompletedProcess) -> str:
@@ -396,3 +406,23 @@ def test_replacing_a_file_rides_out_a_reader_on_windows(monkeypatch, tmp_path, o
         with pytest.raises(PermissionError):
             platform_support.replace_file(src, dst)
         assert len(refusals) == 1
+
+
+def test_sim_on_macos_serves_a_pty_and_says_python_programs_want_tcp():
+    # macOS has pseudo-terminals (nothing blocked here), but pyserial cannot set 1 Mbps on one
+    proc = subprocess.Popen(_program("macos", """
+        from rx150lab.cli import main
+        sys.exit(main(["sim"]))
+    """, block=False), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        path = proc.stdout.readline().strip()
+        assert path.startswith("/dev/")
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0 and "Traceback" not in err
+    assert "Note (macOS)" in err and "rx150lab sim --tcp 8150" in err

@@ -78,6 +78,13 @@ class TcpServer:
         try:
             listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
             self._sockets.append(listener)
+            # A restarted `rx150lab sim --tcp 8150` gets its port back at once (the last
+            # connection may linger in TIME_WAIT); on Windows SO_REUSEADDR would instead let
+            # another program bind the same port, so there the port is claimed exclusively.
+            if hasattr(socket, "SO_EXCLUSIVEADDRUSE"):
+                listener.setsockopt(socket.SOL_SOCKET, socket.SO_EXCLUSIVEADDRUSE, 1)
+            else:
+                listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             listener.bind((LOOPBACK, port))
             listener.listen(1)
             listener.setblocking(False)
