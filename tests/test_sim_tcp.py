@@ -74,7 +74,8 @@ def test_an_arm_and_a_servo_bus_run_over_tcp():
 def test_one_program_at_a_time_and_the_next_one_after_it():
     with serve_tcp(simulated_rx150()) as server:
         first = open_port(server.url)
-        second = serial.serial_for_url(server.url, timeout=1.0)
+        assert sdk.PacketHandler(2.0).ping(first, 1)[1] == 0   # served: it owns the port
+        second = serial.serial_for_url(server.url, timeout=10.0)
         with pytest.raises(serial.SerialException, match="disconnected"):
             second.read(1)              # closed at once: the port has an owner
         second.close()
