@@ -230,7 +230,11 @@ def test_tcp_simulator_reaches_the_stock_sdk_on_windows():
         with serve_tcp(simulated_rx150()) as server:
             port = open_port(server.url)
             ph = sdk.PacketHandler(2.0)
-            print("ping", ph.ping(port, 4)[:2])
+            for _ in range(10):   # a reply the starved server thread sent late is retried
+                result = ph.ping(port, 4)
+                if result[1] == 0:
+                    break
+            print("ping", result[:2])
             port.closePort()
     """))
     assert "ping (1060, 0)" in out

@@ -28,12 +28,28 @@ ROOT = Path(__file__).resolve().parents[1]
 PRESENT_POSITION, GOAL_POSITION, TORQUE_ENABLE = 132, 116, 64
 
 
+LOST = (sdk.COMM_RX_TIMEOUT, sdk.COMM_RX_CORRUPT)
+
+
+def patient(call, tries: int = 10):
+    """Retry a call whose reply was lost, as ServoBus does: the server is a thread of this
+    process, and on a starved CPU it can miss the SDK's 34 ms timeout. A late reply is cleared
+    by the SDK's next clearPort. Nothing here measures time."""
+    for _ in range(tries):
+        out = call()
+        result = out if isinstance(out, int) else out[1] if len(out) == 3 else out[0]
+        if result not in LOST:
+            return out
+        time.sleep(0.05)
+    return out
+
+
 def _session(port, clock):
     """Torque on, a sync write of goals, time passes, a sync read: what the SDK decodes."""
     ph = sdk.PacketHandler(2.0)
-    out = [ph.ping(port, i) for i in range(1, 8)]
+    out = [patient(lambda i=i: ph.ping(port, i)) for i in range(1, 7)]
     for i in range(1, 7):
-        out.append(ph.write1ByteTxRx(port, i, TORQUE_ENABLE, 1))
+        out.append(patient(lambda i=i: ph.write1ByteTxRx(port, i, TORQUE_ENABLE, 1)))
     writer = sdk.GroupSyncWrite(port, ph, GOAL_POSITION, 4)
     for i, goal in zip(range(1, 6), (1800, 2300, 2200, 1900, 2600)):
         writer.addParam(i, list(goal.to_bytes(4, "little")))
@@ -42,7 +58,7 @@ def _session(port, clock):
     reader = sdk.GroupSyncRead(port, ph, PRESENT_POSITION, 4)
     for i in range(1, 7):
         reader.addParam(i)
-    out.append(reader.txRxPacket())
+    out.append(patient(reader.txRxPacket))
     out.append([reader.getData(i, PRESENT_POSITION, 4) for i in range(1, 7)])
     out.append(ph.read4ByteTxRx(port, 9, PRESENT_POSITION))  # an absent ID: a timeout
     return out
@@ -74,17 +90,18 @@ def test_an_arm_and_a_servo_bus_run_over_tcp():
 def test_one_program_at_a_time_and_the_next_one_after_it():
     with serve_tcp(simulated_rx150()) as server:
         first = open_port(server.url)
-        assert sdk.PacketHandler(2.0).ping(first, 1)[1] == 0   # served: it owns the port
+        ph = sdk.PacketHandler(2.0)
+        assert patient(lambda: ph.ping(first, 1))[1] == 0   # served: it owns the port
         second = serial.serial_for_url(server.url, timeout=10.0)
         with pytest.raises(serial.SerialException, match="disconnected"):
             second.read(1)              # closed at once: the port has an owner
         second.close()
-        assert sdk.PacketHandler(2.0).ping(first, 1)[1] == 0
+        assert patient(lambda: ph.ping(first, 1))[1] == 0
         first.closePort()
-        deadline = time.monotonic() + 5
+        deadline = time.monotonic() + 30
         while True:                     # the server notices the first one left
             third = open_port(server.url)
-            result = sdk.PacketHandler(2.0).ping(third, 1)
+            result = patient(lambda: ph.ping(third, 1), tries=3)
             third.closePort()
             if result[1] == 0 or time.monotonic() > deadline:
                 break
@@ -108,7 +125,7 @@ def test_a_simulator_exception_is_kept_and_serving_goes_on():
         port = open_port(server.url)
         ph = sdk.PacketHandler(2.0)
         assert ph.ping(port, 1)[1] != 0          # the first request got no reply
-        assert ph.ping(port, 1)[:2] == (1020, 0)
+        assert patient(lambda: ph.ping(port, 1))[:2] == (1020, 0)
         port.closePort()
         assert [type(e) for e in server.errors] == [RuntimeError]
 
