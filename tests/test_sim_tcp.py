@@ -101,7 +101,7 @@ def test_one_program_at_a_time_and_the_next_one_after_it():
         deadline = time.monotonic() + 30
         while True:                     # the server notices the first one left
             third = open_port(server.url)
-            result = patient(lambda: ph.ping(third, 1), tries=3)
+            result = patient(lambda port=third: ph.ping(port, 1), tries=3)
             third.closePort()
             if result[1] == 0 or time.monotonic() > deadline:
                 break
