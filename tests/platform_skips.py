@@ -3,10 +3,11 @@ skipped there, saying why, instead of failing on a student's or a CI runner's ma
 
 - The grader runs student code on Linux only (a fork server, Landlock, prctl, /proc): its tests
   are skipped on macOS and Windows, where ``rx150lab grade`` refuses to run submissions.
-- Pseudo-terminals (``rx150lab sim``, ``serve_pty``), ``fork``, ``termios``, SIGALRM, SIGKILL,
-  file modes (``chmod``) and ``/usr/bin`` exist on Linux and macOS, not on Windows (where
-  ``os.kill(pid, 0)`` ends the process).
-- ``/proc`` and ``sched_*`` exist on Linux only.
+- The simulator's pseudo-terminal (``rx150lab sim``, ``serve_pty``) is opened through pyserial
+  at 1 Mbps, which Linux's ptys take and macOS's refuse; Windows has none.
+- ``fork``, ``termios``, SIGALRM, SIGKILL, file modes (``chmod``) and ``/usr/bin`` exist on Linux
+  and macOS, not on Windows (where ``os.kill(pid, 0)`` ends the process).
+- ``/proc``, ``/dev/pts``, TCGETS2 and ``sched_*`` exist on Linux only.
 
 A test is judged by its module (the grader's) or by what its code and its fixtures' code use,
 so a new test that opens a pty is skipped on Windows without anyone remembering to mark it.
@@ -27,12 +28,20 @@ GRADER_MODULES = {"test_grading", "test_grading_checks", "test_grading_gallery",
                   "test_grading_lanes", "test_zygote_preload"}
 GRADER_REASON = ("the grader runs student code on Linux only (fork server, Landlock, /proc); "
                  "rx150lab grade refuses it on this OS")
+#: modules that state their own platform needs (they emulate the other OSes on purpose)
+SELF_JUDGED = {"test_platforms", "test_sim_tcp"}
 _LINUX = (re.compile(r"/proc\b|sched_\w+affinity|grade_batch|grade_submission|ForkServer|"
-                     r"landlock|Sandbox\(|\"grade\", \"--lab\"|'grade', '--lab'"),
-          "uses what only Linux has (/proc, CPU affinity, or the grader's Linux sandbox)")
-_POSIX = (re.compile(r"serve_pty|PtyServer|openpty|termios|\bimport pty\b|os\.fork\b|/dev/pts|"
-                     r"SIGALRM|setitimer|killpg|SIGKILL|os\.kill\([\w.]+, 0\)|\"sim\"\]|'sim'\]|"
-                     r"chmod\(|st_mode|geteuid|/bin/false|\"/usr/bin:/bin\""),
+                     r"landlock|Sandbox\(|\"grade\", \"--lab\"|'grade', '--lab'|/dev/pts|"
+                     r"TCGETS2|tcgets2"),
+          "uses what only Linux has (/proc, CPU affinity, /dev/pts, TCGETS2, or the grader's "
+          "Linux sandbox)")
+_PTY = (re.compile(r"serve_pty|PtyServer|\"sim\"\]|'sim'\]"),
+        "opens the simulator's pseudo-terminal at 1 Mbps through pyserial: Windows has no "
+        "pseudo-terminals, and macOS's refuse that rate (IOSSIOSPEED); rx150lab sim --tcp "
+        "serves both")
+_POSIX = (re.compile(r"openpty|termios|\bimport pty\b|os\.fork\b|SIGALRM|setitimer|killpg|"
+                     r"SIGKILL|os\.kill\([\w.]+, 0\)|\bchmod\(|\.st_mode\b|\bgeteuid|/bin/false|"
+                     r"\"/usr/bin:/bin\""),
           "needs what POSIX has and Windows does not (pseudo-terminals, fork, SIGALRM, file "
           "modes, /usr/bin)")
 
@@ -47,17 +56,14 @@ def _source(obj) -> str:
 def skip_reason(module: str, sources: list[str], os_name: str) -> str | None:
     """Why a test (in ``module``, whose code and fixtures' code are ``sources``) cannot run on
     ``os_name``, or None."""
-    if os_name == "linux":
+    if os_name == "linux" or module in SELF_JUDGED:
         return None
     if module in GRADER_MODULES:
         return GRADER_REASON
     text = "\n".join(sources)
-    pattern, reason = _LINUX
-    if pattern.search(text):
-        return reason
-    pattern, reason = _POSIX
-    if os_name == "windows" and pattern.search(text):
-        return reason
+    for (pattern, reason), where in ((_LINUX, "any"), (_PTY, "any"), (_POSIX, "windows")):
+        if where in ("any", os_name) and pattern.search(text):
+            return reason
     return None
 
 

@@ -343,11 +343,10 @@ def test_tests_of_what_an_os_lacks_are_skipped_there_with_a_reason(os_name):
     skipped = [line for line in proc.stdout.splitlines() if line.startswith("SKIPPED")]
     assert any("test_grading_lanes.py" in s and "Linux only" in s for s in skipped)
     pty_reasons = {s.split(": ", 2)[-1] for s in skipped if "test_pty.py" in s}
-    if os_name == "windows":
-        assert any("pseudo-terminals" in r for r in pty_reasons)
-    else:   # macOS has pseudo-terminals: only the tests that look in /proc are skipped
-        assert pty_reasons and all("/proc" in r for r in pty_reasons)
+    assert any("pseudo-terminal" in r for r in pty_reasons)
+    if os_name == "macos":   # macOS has pseudo-terminals and termios: the raw ones still run
         assert " passed" in proc.stdout
+        assert not any("Windows does not" in r for r in pty_reasons)
     assert not any("test_model.py" in s for s in skipped)
 
 
@@ -412,6 +411,7 @@ def test_replacing_a_file_rides_out_a_reader_on_windows(monkeypatch, tmp_path, o
         assert len(refusals) == 1
 
 
+@pytest.mark.skipif(sys.platform == "win32", reason="Windows has no pseudo-terminals")
 def test_sim_on_macos_serves_a_pty_and_says_python_programs_want_tcp():
     # macOS has pseudo-terminals (nothing blocked here), but pyserial cannot set 1 Mbps on one
     proc = subprocess.Popen(_program("macos", """
