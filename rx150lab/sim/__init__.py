@@ -23,6 +23,7 @@ One job per module, each depending only on the ones before it:
 - ``port``: ``SimPortHandler``, the bus behind a ``dynamixel_sdk.PortHandler``, and
   ``open_sim_port``, the door ``open_port("sim")`` goes through
 - ``pty``: ``serve_pty``, the bus on a pseudo-terminal (Linux, macOS)
+- ``tcp``: ``serve_tcp``, the bus on a loopback TCP port (every OS; ``socket://127.0.0.1:PORT``)
 - ``grasp``: blocks against arms inside each physics step: contacts, grasping, letting go
 - ``world``: ``World``, the table, blocks and several arms with base poses; ``snapshot()``
   and ``SimArm.state()`` are frozen dataclasses of ``rx150lab.world_state``
