@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import arguments
+from ..model import RX150, ArmModel
 from .errors import MoveRefused
 from .safety import TABLE_MARGIN, arm_body
 
@@ -62,15 +63,15 @@ class PickPlaceResult:
         return math.hypot(self.final[0] - self.target[0], self.final[1] - self.target[1])
 
 
-def grasp_height(size: float, centre_z: float) -> float:
+def grasp_height(size: float, centre_z: float, model: ArmModel = RX150) -> float:
     """Height (m) of the gripper centre that holds a cube (edge ``size``, centre at
     ``centre_z``) from above: at its centre, or as low as the finger pads allow (their tips stay
-    ``TABLE_MARGIN`` plus 3 mm above the table), whichever is higher.
+    ``TABLE_MARGIN`` plus 3 mm above the table), whichever is higher, for the arm ``model``.
 
     >>> round(grasp_height(0.04, 0.02), 4)      # the pads reach 27.6 mm below the centre
     0.0326
     """
-    body = arm_body(arm.model)
+    body = arm_body(model)
     return max(centre_z, body.fingers_back + TABLE_MARGIN + 0.003)
 
 
@@ -106,7 +107,7 @@ def pick_and_place(arm, pick, place, *, size: float = 0.04, block_yaw: float = 0
     for name, v in (("block_yaw", block_yaw), ("approach", approach), ("drop", drop)):
         arguments.real_scalar(v, name, lo=-10.0 if name == "block_yaw" else 0.0, hi=10.0)
     result = PickPlaceResult(False, target=(float(place[0]), float(place[1])))
-    z_grip = grasp_height(size, float(pick[2]))
+    z_grip = grasp_height(size, float(pick[2]), arm.model)
     z_up = z_grip + approach
     down = math.pi / 2
 
