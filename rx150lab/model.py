@@ -6,7 +6,8 @@ position limits), ``mr_descriptions.py`` (the product-of-exponentials model), an
 e-manual for the XM430-W350 and XL430-W250; ``docs/sources.md`` lists the files and revisions.
 The geometry is written down once, as the URDF joints (``_URDF``); the limits, ``M``, ``Slist``,
 both DH tables and the tool transform are derived from them (``derived_kinematics``), and the tests
-hold the derived ``M``/``Slist`` to the published ``mr_descriptions.py`` numbers.
+hold the derived ``M``/``Slist`` to the published ``mr_descriptions.py`` numbers. The URDF's link
+masses and inertias are ``inertials`` (``rx150lab/inertia.py``), for ``rx150lab.dynamics``.
 
 Angles are in radians, lengths in metres, and the joint signs are Interbotix's (the URDF's):
 q = 0 is the "L" pose with the upper arm leaning 5 cm forward and the forearm horizontal; a
@@ -29,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import arguments
+from .inertia import RX150_INERTIALS, LinkInertial
 
 __all__ = [
     "ArmModel",
@@ -260,6 +262,9 @@ class ArmModel:
     #: Interbotix's default trajectory timing (``set_trajectory_time(2.0, 0.3)``), in s
     moving_time: float = 2.0
     accel_time: float = 0.3
+    #: the URDF's ``<inertial>`` tags (``inertia.LinkInertial``), for ``rx150lab.dynamics``;
+    #: empty for a model without mass properties
+    inertials: tuple[LinkInertial, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.joint_names)
@@ -282,6 +287,9 @@ class ArmModel:
             missing = [s for s in servos if s not in getattr(self, f)]
             if missing:
                 raise ValueError(f"{self.name}.{f} has no entry for {', '.join(missing)}")
+        if not all(isinstance(i, LinkInertial) for i in self.inertials):
+            raise TypeError(f"{self.name}.inertials must be a tuple of inertia.LinkInertial")
+        object.__setattr__(self, "inertials", tuple(self.inertials))
         if not (self.moving_time > 0 and 0 <= self.accel_time <= self.moving_time / 2):
             raise ValueError(f"{self.name}: need moving_time > 0 and 0 <= accel_time <= "
                              f"moving_time / 2 (s); got {self.moving_time}, {self.accel_time}")
@@ -390,6 +398,7 @@ RX150 = ArmModel(
     sleep=_frozen([0.0, -1.80, 1.55, 0.8, 0.0]),
     urdf_joints=_URDF,
     gripper=GripperGeometry(finger_length=_URDF[-1].xyz[0]),
+    inertials=RX150_INERTIALS,
     **derived_kinematics(_URDF),
 )
 

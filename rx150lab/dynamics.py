@@ -1,0 +1,428 @@
+"""Rigid-body dynamics of the arm: gravity, mass matrix, Coriolis terms, inverse and forward
+dynamics, and the payload regressor, from the URDF's inertials (``model.inertials``).
+
+The equation of motion is
+
+    τ = M(q) q̈ + C(q, q̇) q̇ + g(q)
+
+with τ the joint torques (N m) in the URDF's joint order and signs, q in rad, SI units
+throughout. Gravity is ``GRAVITY`` = 9.81 m/s² along −z of base_link (pinocchio's default);
+``gravity_torques`` is the torque that holds the arm still.
+
+How it is computed: recursive Newton-Euler, written in the base frame. The forward pass
+propagates velocities and accelerations out along the chain; in the base frame each of those
+recursions is a running sum (``np.cumsum``): ω_k = Σ_{i≤k} z_i q̇_i, and so on. The backward pass
+sums the forces and moments of the links beyond each joint, a running sum taken from the tip.
+Gravity enters as an upward acceleration of the base (Luh, Walker and Paul's trick), so the same
+pass gives g(q) at rest. The mass matrix is Σ_k (m_k J_vkᵀ J_vk + J_ωkᵀ I_k J_ωk) over the links'
+centre-of-mass Jacobians, a second, independent formula: the tests hold M q̈ + C q̇ + g to the
+Newton-Euler torques, and all of it to pinocchio, Modern Robotics and a sympy Lagrangian.
+
+The moving parts are one rigid body per joint: each joint's child link with the links fixed to
+it. The gripper's fingers are lumped in as fixed masses at ``finger`` m from the centre (default:
+mid-range of ``model.gripper``), its servo horn at angle 0, and the URDF's placeholder inertials
+are left out (``inertia.py`` says why). A payload is a point mass at ee_gripper_link (the
+chain's last frame), ``payload_kg`` in kg.
+
+>>> import numpy as np
+>>> np.round(gravity_torques(np.zeros(5)), 3)          # the L pose, held still
+array([ 0.   , -0.984, -0.721, -0.188,  0.   ])
+>>> tau = inverse_dynamics([0, 0.3, -0.2, 0.1, 0], [0.5, 0, 1, 0, 0], [1, 2, 3, 4, 5])
+>>> np.allclose(forward_dynamics([0, 0.3, -0.2, 0.1, 0], [0.5, 0, 1, 0, 0], tau),
+...             [1, 2, 3, 4, 5])
+True
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import arguments
+from .model import RX150, ArmModel
+
+__all__ = [
+    "GRAVITY", "RigidBodies", "rigid_bodies", "gravity_torques", "mass_matrix",
+    "inverse_dynamics", "forward_dynamics", "coriolis_torques", "coriolis_matrix",
+    "payload_regressor",
+]
+
+#: Standard gravity used here, m/s², along −z of base_link (pinocchio's default 9.81, not 9.80665)
+GRAVITY = 9.81
+
+_MAX_PAYLOAD = 100.0   # kg: anything above is a unit mix-up (the RX150 lifts about 0.05 kg)
+
+
+@dataclass(frozen=True, eq=False)
+class RigidBodies:
+    """The arm as one rigid body per joint, each in its joint's child-link frame.
+
+    ``mass`` (n,) kg; ``com`` (n, 3) m; ``inertia`` (n, 3, 3) kg m² about the centre of mass;
+    ``axis`` (n, 3) the joint axes; ``offset`` (n, 3) each joint's origin in the previous body's
+    frame (the base's for the first); ``tip`` (3,) ee_gripper_link in the last body's frame.
+    """
+
+    mass: np.ndarray
+    com: np.ndarray
+    inertia: np.ndarray
+    axis: np.ndarray
+    offset: np.ndarray
+    tip: np.ndarray
+    finger: float
+    links: tuple[tuple[str, ...], ...]
+
+    def __post_init__(self) -> None:
+        # precomputed once for the hot path: Rodrigues' matrices of the axes, and a square root
+        # L Lᵀ = I of every inertia, so the mass matrix is a Gram matrix (symmetric by build)
+        K = np.array([[[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]] for a in self.axis])
+        lam, V = np.linalg.eigh(self.inertia)
+        object.__setattr__(self, "_K", K)
+        object.__setattr__(self, "_K2", K @ K)
+        object.__setattr__(self, "_sqrt_inertia", V * np.sqrt(np.clip(lam, 0, None))[:, None, :])
+        object.__setattr__(self, "_sqrt_mass", np.sqrt(self.mass))
+        n = len(self.mass)
+        object.__setattr__(self, "_upper", np.triu(np.ones((n, n), dtype=bool)))
+
+
+def _rigid_transform(R: np.ndarray, p: np.ndarray, mass: float, com, inertia):
+    """One link's (mass, first moment m·c, inertia about the body origin) in the body frame,
+    for a link frame at p turned by R (parallel-axis theorem)."""
+    c = p + R @ com
+    I_c = R @ inertia @ R.T
+    return mass, mass * c, I_c + mass * (c @ c * np.eye(3) - np.outer(c, c))
+
+
+def rigid_bodies(model: ArmModel = RX150, finger: float | None = None,
+                 placeholders: bool = False) -> RigidBodies:
+    """Lump ``model.inertials`` into one rigid body per joint (cached per model and finger).
+
+    ``finger``: each finger's distance from the gripper centre, m (default mid-range of
+    ``model.gripper``). ``placeholders=True`` keeps the URDF's 1 g / 0.001 kg m² frame-only
+    inertials, to see what they do (the wrist-rotate inertia grows about 30-fold).
+
+    >>> b = rigid_bodies()
+    >>> b.links[4], round(float(b.mass.sum()), 6)
+    (('gripper_link', 'gripper_prop_link', 'gripper_bar_link', 'left_finger_link', \
+'right_finger_link'), 1.006086)
+    """
+    if not isinstance(model, ArmModel):
+        raise TypeError(f"model = {arguments.show(model)}: model must be an ArmModel such as "
+                        f"rx150lab.model.RX150")
+    g = model.gripper
+    finger = (0.5 * (g.finger_min + g.finger_max) if finger is None else
+              arguments.real_scalar(finger, "finger", "each finger's distance from the gripper "
+                                    "centre", lo=g.finger_min, hi=g.finger_max, unit="m"))
+    placeholders = arguments.flag(placeholders, "placeholders")
+    key = (id(model), finger, placeholders)
+    hit = _CACHE.get(key)
+    if hit is not None and hit[0] is model:
+        return hit[1]
+    bodies = _lump(model, finger, placeholders)
+    _CACHE[key] = (model, bodies)
+    return bodies
+
+
+_CACHE: dict = {}
+
+
+def _lump(model: ArmModel, finger: float, placeholders: bool) -> RigidBodies:
+    if not model.inertials:
+        raise ValueError(f"{model.name} has no inertials: give the ArmModel its URDF's "
+                         f"<inertial> tags (inertials=...) to compute its dynamics")
+    n = model.n_joints
+    # where each chain link sits: (body index, position in that body's frame); -1 is the base
+    place = {"base_link": (-1, np.zeros(3))}
+    axis, offset = [], []
+    body, pos = -1, np.zeros(3)
+    for u in model.urdf_joints:
+        if u.type == "revolute":
+            axis.append(np.asarray(u.axis, dtype=float))
+            offset.append(pos + np.asarray(u.xyz, dtype=float))
+            body, pos = body + 1, np.zeros(3)
+        elif u.type == "fixed":
+            body, pos = place[u.parent][0], place[u.parent][1] + np.asarray(u.xyz, dtype=float)
+        else:
+            raise ValueError(f"joint {u.name!r} is {u.type}: the dynamics handles revolute and "
+                             f"fixed joints on the chain")
+        place[u.child] = (body, pos)
+    if len(axis) != n:
+        raise ValueError(f"{model.name}: {len(axis)} revolute joints on the chain for {n} joints")
+    mass, first, inertia = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3, 3))
+    links = [[] for _ in range(n)]
+    for li in model.inertials:
+        if li.placeholder and not placeholders:
+            continue    # a ROS placeholder, not a part: massless (inertia.py)
+        if li.link in place:
+            b, p = place[li.link]
+        elif li.attach in place:
+            b, p = place[li.attach]
+            p = p + np.asarray(li.origin) + finger * np.asarray(li.slide)
+        else:
+            raise ValueError(f"inertial of {li.link!r}: the link is not on {model.name}'s chain "
+                             f"and attach={li.attach!r} names no chain link")
+        if b < 0:
+            continue    # fixed to the table: no joint carries it
+        m, mc, I_o = _rigid_transform(np.eye(3), p, li.mass, li.com, li.inertia)
+        mass[b] += m
+        first[b] += mc
+        inertia[b] += I_o
+        links[b].append(li.link)
+    if not np.all(mass > 0):
+        empty = [model.joint_names[i] for i in np.flatnonzero(mass <= 0)]
+        raise ValueError(f"{model.name}: no mass beyond joint(s) {', '.join(empty)}")
+    com = first / mass[:, None]
+    # back to the centre of mass (parallel-axis theorem the other way)
+    inertia = inertia - mass[:, None, None] * (np.einsum("ki,ki->k", com, com)[:, None, None]
+                                               * np.eye(3) - com[:, :, None] * com[:, None, :])
+    tip = place[model.link_names[-1]][1]
+    return RigidBodies(mass=mass, com=com, inertia=inertia, axis=np.array(axis),
+                       offset=np.array(offset), tip=tip, finger=finger,
+                       links=tuple(tuple(x) for x in links))
+
+
+# ---------------------------------------------------------------- argument checks (hot path)
+
+def _vector(v, name: str, n: int, what: str) -> np.ndarray:
+    """A (n,) float array; the common case in one test, ``arguments`` words the error."""
+    if type(v) is np.ndarray and v.shape == (n,) and v.dtype == np.float64:
+        if np.isfinite(v).all():
+            return v
+    return arguments.real_array(v, name, (n,), what)
+
+
+def _payload(m) -> float:
+    if m == 0.0 and type(m) in (float, int):
+        return 0.0
+    return arguments.real_scalar(m, "payload_kg", "a point mass at the gripper centre in kg",
+                                 lo=0.0, hi=_MAX_PAYLOAD, unit="kg")
+
+
+def _setup(model, finger, payload_kg):
+    bodies = rigid_bodies(model, finger)
+    return bodies, model.n_joints, _payload(payload_kg)
+
+
+def _q(q, model: ArmModel, name: str = "q", what: str = "joint angles") -> np.ndarray:
+    unit = {"q": "rad", "qd": "rad/s", "qdd": "rad/s²", "tau": "N m"}[name]
+    return _vector(q, name, model.n_joints, f"the {model.n_joints} {what} "
+                   f"{model.joint_names} in {unit}")
+
+
+# ---------------------------------------------------------------- kinematics of the bodies
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis (broadcast); plain slicing beats np.cross on small arrays."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
+class _Frames:
+    """The bodies at q, in base_link: orientations R (n,3,3), joint points o (n,3), joint axes z
+    (n,3), centres of mass c (n,3), inertias about them I (n,3,3), the tip point (3,)."""
+
+    __slots__ = ("R", "o", "z", "c", "I", "tip", "b")
+
+    def __init__(self, b: RigidBodies, q: np.ndarray) -> None:
+        s, co = np.sin(q), np.cos(q)
+        # Rodrigues: the rotation of each joint about its own axis
+        Rl = np.eye(3) + s[:, None, None] * b._K + (1.0 - co)[:, None, None] * b._K2
+        n = len(q)
+        R, o = np.empty((n, 3, 3)), np.empty((n, 3))
+        Rp, op = np.eye(3), np.zeros(3)
+        for k in range(n):
+            op = op + Rp @ b.offset[k]
+            Rp = Rp @ Rl[k]
+            o[k], R[k] = op, Rp
+        self.R, self.o, self.b = R, o, b
+        self.z = np.einsum("kij,kj->ki", R, b.axis)
+        self.c = o + np.einsum("kij,kj->ki", R, b.com)
+        self.I = R @ b.inertia @ R.transpose(0, 2, 1)
+        self.tip = o[-1] + R[-1] @ b.tip
+
+    def com_jacobians(self) -> tuple[np.ndarray, np.ndarray]:
+        """Jv[i, k] = z_i × (c_k − o_i) and Z[i, k] = z_i for joints i ≤ k, else 0: column i of
+        body k's linear and angular centre-of-mass Jacobians, (n, n, 3) each."""
+        up = self.b._upper[:, :, None]
+        Jv = _cross(self.z[:, None, :], self.c[None, :, :] - self.o[:, None, :]) * up
+        Z = np.broadcast_to(self.z[:, None, :], Jv.shape) * up
+        return Jv, Z
+
+    def tip_jacobian(self) -> np.ndarray:
+        """(n, 3): column i of the linear Jacobian of the tip (every joint moves it)."""
+        return _cross(self.z, self.tip - self.o)
+
+
+def _gravity_vector() -> np.ndarray:
+    return np.array([0.0, 0.0, -GRAVITY])
+
+
+def _newton_euler(f: _Frames, qd: np.ndarray, qdd: np.ndarray, g: np.ndarray,
+                  payload: float) -> np.ndarray:
+    """Recursive Newton-Euler in base_link: the joint torques for (q̇, q̈) under gravity g."""
+    b, z, o, c = f.b, f.z, f.o, f.c
+    # forward: angular velocity and acceleration of body k (running sums out the chain)
+    w = np.cumsum(z * qd[:, None], axis=0)
+    wd = np.cumsum(z * qdd[:, None] + _cross(w, z) * qd[:, None], axis=0)
+    # acceleration of each joint point, rigidly carried by the body before it; the base
+    # accelerating up at g stands in for gravity on every link
+    r = o[1:] - o[:-1]
+    step = _cross(wd[:-1], r) + _cross(w[:-1], _cross(w[:-1], r))
+    ao = np.empty_like(o)
+    ao[0] = -g
+    ao[1:] = -g + np.cumsum(step, axis=0)
+    d = c - o
+    ac = ao + _cross(wd, d) + _cross(w, _cross(w, d))
+    # Newton and Euler for each body: net force, and net moment about the base origin
+    F = b.mass[:, None] * ac
+    Iw = np.einsum("kij,kj->ki", f.I, w)
+    N = np.einsum("kij,kj->ki", f.I, wd) + _cross(w, Iw) + _cross(c, F)
+    if payload:
+        de = f.tip - o[-1]
+        Fe = payload * (ao[-1] + _cross(wd[-1], de) + _cross(w[-1], _cross(w[-1], de)))
+        F[-1] += Fe
+        N[-1] += _cross(f.tip, Fe)
+    # backward: everything beyond joint i, summed from the tip, taken about o_i along z_i
+    Fs = np.cumsum(F[::-1], axis=0)[::-1]
+    Ns = np.cumsum(N[::-1], axis=0)[::-1]
+    return np.einsum("ki,ki->k", z, Ns - _cross(o, Fs))
+
+
+def _mass_matrix(f: _Frames, payload: float) -> np.ndarray:
+    b = f.b
+    Jv, Z = f.com_jacobians()
+    n = len(b.mass)
+    # M = Σ_k m_k Jv_kᵀ Jv_k + Z_kᵀ I_k Z_k = A Aᵀ with rows i: (√m_k Jv[i,k], Z[i,k] L_k)
+    L = f.R @ b._sqrt_inertia                                      # I_k = L_k L_kᵀ in base
+    A = np.concatenate(((Jv * b._sqrt_mass[None, :, None]).reshape(n, -1),
+                        np.einsum("ikx,kxy->iky", Z, L).reshape(n, -1)), axis=1)
+    M = A @ A.T
+    if payload:
+        Je = f.tip_jacobian()
+        M += payload * (Je @ Je.T)
+    return M
+
+
+# ---------------------------------------------------------------- the public functions
+
+def gravity_torques(q: ArrayLike, payload_kg: float = 0.0, *, model: ArmModel = RX150,
+                    finger: float | None = None) -> np.ndarray:
+    """g(q): the joint torques (N m) that hold the arm still at q against gravity.
+
+    >>> np.round(gravity_torques([0, 0, 0, 0, 0], payload_kg=0.05) - gravity_torques(np.zeros(5)), 4)
+    array([ 0.    , -0.1759, -0.1514, -0.0778,  0.    ])
+    """
+    b, n, m = _setup(model, finger, payload_kg)
+    f = _Frames(b, _q(q, model))
+    # the Newton-Euler pass at rest: each body's weight, moments about each joint
+    W = (GRAVITY * b.mass)[:, None] * np.array([0.0, 0.0, 1.0])   # upward support force
+    N = _cross(f.c, W)
+    if m:
+        We = np.array([0.0, 0.0, GRAVITY * m])
+        W[-1] += We
+        N[-1] += _cross(f.tip, We)
+    Fs = np.cumsum(W[::-1], axis=0)[::-1]
+    Ns = np.cumsum(N[::-1], axis=0)[::-1]
+    return np.einsum("ki,ki->k", f.z, Ns - _cross(f.o, Fs))
+
+
+def mass_matrix(q: ArrayLike, payload_kg: float = 0.0, *, model: ArmModel = RX150,
+                finger: float | None = None) -> np.ndarray:
+    """M(q), the (n, n) joint-space inertia matrix (kg m²): symmetric positive definite.
+
+    >>> np.round(np.diag(mass_matrix(np.zeros(5))), 5)
+    array([2.408e-02, 3.870e-02, 1.510e-02, 2.000e-03, 7.000e-05])
+    """
+    b, n, m = _setup(model, finger, payload_kg)
+    return _mass_matrix(_Frames(b, _q(q, model)), m)
+
+
+def inverse_dynamics(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, payload_kg: float = 0.0, *,
+                     model: ArmModel = RX150, finger: float | None = None) -> np.ndarray:
+    """τ = M(q) q̈ + C(q, q̇) q̇ + g(q): the joint torques (N m) for a motion (rad, rad/s,
+    rad/s²), by recursive Newton-Euler."""
+    b, n, m = _setup(model, finger, payload_kg)
+    f = _Frames(b, _q(q, model))
+    return _newton_euler(f, _q(qd, model, "qd", "joint speeds"),
+                         _q(qdd, model, "qdd", "joint accelerations"), _gravity_vector(), m)
+
+
+def coriolis_torques(q: ArrayLike, qd: ArrayLike, payload_kg: float = 0.0, *,
+                     model: ArmModel = RX150, finger: float | None = None) -> np.ndarray:
+    """C(q, q̇) q̇: the velocity-product (Coriolis and centrifugal) torques, N m."""
+    b, n, m = _setup(model, finger, payload_kg)
+    f = _Frames(b, _q(q, model))
+    return _newton_euler(f, _q(qd, model, "qd", "joint speeds"), np.zeros(n), np.zeros(3), m)
+
+
+def coriolis_matrix(q: ArrayLike, qd: ArrayLike, payload_kg: float = 0.0, *,
+                    model: ArmModel = RX150, finger: float | None = None) -> np.ndarray:
+    """C(q, q̇), (n, n), with C q̇ = ``coriolis_torques`` and Ṁ − 2C skew-symmetric.
+
+    From the centre-of-mass Jacobians: C = Σ_k m_k Jv_kᵀ J̇v_k + J_ωkᵀ I_k J̇_ωk +
+    J_ωkᵀ [ω_k]× I_k J_ωk (the factorisation with the skew property: passivity-based control
+    needs it).
+    """
+    b, n, m = _setup(model, finger, payload_kg)
+    f = _Frames(b, _q(q, model))
+    qd = _q(qd, model, "qd", "joint speeds")
+    z, o, c = f.z, f.o, f.c
+    up = b._upper[:, :, None]
+    w = np.cumsum(z * qd[:, None], axis=0)
+    zd = _cross(w, z)                                    # ż_i: the axis turns with its body
+    s = np.cumsum(_cross(z, o) * qd[:, None], axis=0)    # velocity of a point p on body k:
+    cdot = _cross(w, c) - s                              # ω_k × p − s_k
+    odot = _cross(w, o) - s
+    Jv, Z = f.com_jacobians()
+    Jvd = (_cross(zd[:, None, :], c[None, :, :] - o[:, None, :])
+           + _cross(z[:, None, :], cdot[None, :, :] - odot[:, None, :])) * up
+    Zd = np.broadcast_to(zd[:, None, :], Jv.shape) * up
+    IZd = np.einsum("kxy,jky->jkx", f.I, Zd)
+    IZ = np.einsum("kxy,jky->jkx", f.I, Z)
+    C = (np.einsum("ikx,jkx,k->ij", Jv, Jvd, b.mass)
+         + np.einsum("ikx,jkx->ij", Z, IZd + _cross(w[None, :, :], IZ)))
+    if m:
+        de = f.tip - o
+        Je = _cross(z, de)
+        Jed = _cross(zd, de) + _cross(z, (_cross(w[-1], f.tip) - s[-1]) - odot)
+        C += m * (Je @ Jed.T)
+    return C
+
+
+def forward_dynamics(q: ArrayLike, qd: ArrayLike, tau: ArrayLike, payload_kg: float = 0.0, *,
+                     model: ArmModel = RX150, finger: float | None = None) -> np.ndarray:
+    """q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − g(q)): the joint accelerations (rad/s²) that torques τ
+    (N m) give, for a simulator's integrator."""
+    b, n, m = _setup(model, finger, payload_kg)
+    f = _Frames(b, _q(q, model))
+    qd = _q(qd, model, "qd", "joint speeds")
+    tau = _q(tau, model, "tau", "joint torques")
+    bias = _newton_euler(f, qd, np.zeros(n), _gravity_vector(), m)
+    return np.linalg.solve(_mass_matrix(f, m), tau - bias)
+
+
+def payload_regressor(q: ArrayLike, qd: ArrayLike | None = None, qdd: ArrayLike | None = None,
+                      *, model: ArmModel = RX150, finger: float | None = None) -> np.ndarray:
+    """Y (n,), the torque per kg of payload at ee_gripper_link: τ(m) = τ(0) + Y m.
+
+    At rest (q̇ = q̈ = 0, the default) Y = −Jᵀ g, so ``gravity_torques(q, m) =
+    gravity_torques(q) + payload_regressor(q) * m``; with q̇, q̈ it is Jᵀ (a_tip − g) for the
+    full inverse dynamics. A least-squares fit of measured torques against Y identifies m.
+
+    >>> q = [0.2, 0.4, -0.3, 0.5, 0.1]
+    >>> bool(np.allclose(gravity_torques(q, 0.07), gravity_torques(q) + payload_regressor(q) * 0.07))
+    True
+    """
+    b = rigid_bodies(model, finger)
+    n = model.n_joints
+    f = _Frames(b, _q(q, model))
+    Je = f.tip_jacobian()
+    g = _gravity_vector()
+    if qd is None and qdd is None:
+        return -(Je @ g)
+    qd = np.zeros(n) if qd is None else _q(qd, model, "qd", "joint speeds")
+    qdd = np.zeros(n) if qdd is None else _q(qdd, model, "qdd", "joint accelerations")
+    # the tip's acceleration J q̈ + J̇ q̇, from one Newton-Euler pass with a unit payload
+    return (_newton_euler(f, qd, qdd, g, 1.0) - _newton_euler(f, qd, qdd, g, 0.0))
