@@ -1,0 +1,314 @@
+"""Rigid-body dynamics: rx150lab.dynamics per call against pinocchio and Modern Robotics, and
+what one simulated second of free motion costs (and how far it drifts) with each integrator.
+
+    python benchmarks/dynamics.py            # full run, rewrites the "dynamics" section of
+                                             # docs/benchmarks.md
+    python benchmarks/dynamics.py --quick    # smoke run, prints only
+
+Needs pinocchio (PyPI ``pin``, in the ``test`` extra) and MuJoCo (PyPI ``mujoco``, not a
+dependency of the package: ``pip install mujoco`` to run this). All three engines get the same
+model: pinocchio and MuJoCo are built from ``dynamics.rigid_bodies()`` (the URDF's inertials
+lumped per joint, fingers at mid-range), so the accuracy columns measure the integrators, and
+every engine is first checked to agree with rx150lab.dynamics at a few configurations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _report  # noqa: E402
+import modern_robotics as mr  # noqa: E402
+import pinocchio as pin  # noqa: E402
+
+from rx150lab import dynamics as dyn  # noqa: E402
+from rx150lab.model import RX150  # noqa: E402
+
+N = RX150.n_joints
+G = np.array([0.0, 0.0, -dyn.GRAVITY])
+#: free-fall starting poses (rad): the L pose, reaching forward, folded with the wrist turned
+POSES = {"L pose (q = 0)": np.zeros(N),
+         "reaching (0.3, 0.6, -0.4, 0.3, 0.5)": np.array([0.3, 0.6, -0.4, 0.3, 0.5]),
+         "folded (-0.8, -1.2, 1.1, 0.9, -1.0)": np.array([-0.8, -1.2, 1.1, 0.9, -1.0])}
+
+
+# ---------------------------------------------------------------- the same model, three engines
+
+def _body_frames():
+    """Per joint: its origin in the previous body's frame, its axis, and the lumped inertials."""
+    b = dyn.rigid_bodies()
+    return [(b.offset[k], b.axis[k], b.mass[k], b.com[k], b.inertia[k]) for k in range(N)]
+
+
+def pinocchio_model():
+    model = pin.Model()
+    parent = 0
+    for k, (off, axis, m, c, inertia) in enumerate(_body_frames()):
+        jtype = {0: pin.JointModelRX, 1: pin.JointModelRY, 2: pin.JointModelRZ}[
+            int(np.argmax(np.abs(axis)))]()
+        jid = model.addJoint(parent, jtype, pin.SE3(np.eye(3), off), RX150.joint_names[k])
+        model.appendBodyToJoint(jid, pin.Inertia(m, c, inertia), pin.SE3.Identity())
+        parent = jid
+    model.gravity.linear = G
+    return model, model.createData()
+
+
+def mujoco_xml(integrator: str, dt: float) -> str:
+    body = ""
+    for k, (off, axis, m, c, inertia) in reversed(list(enumerate(_body_frames()))):
+        full = " ".join(f"{v:.17g}" for v in (inertia[0, 0], inertia[1, 1], inertia[2, 2],
+                                               inertia[0, 1], inertia[0, 2], inertia[1, 2]))
+        body = (f'<body name="b{k}" pos="{off[0]:.17g} {off[1]:.17g} {off[2]:.17g}">'
+                f'<joint name="{RX150.joint_names[k]}" type="hinge" axis="{axis[0]:g} {axis[1]:g} '
+                f'{axis[2]:g}" limited="false"/>'
+                f'<inertial pos="{c[0]:.17g} {c[1]:.17g} {c[2]:.17g}" mass="{m:.17g}" '
+                f'fullinertia="{full}"/>{body}</body>')
+    return (f'<mujoco model="rx150"><compiler angle="radian"/>'
+            f'<option timestep="{dt}" integrator="{integrator}" gravity="0 0 {-dyn.GRAVITY}">'
+            f'<flag contact="disable"/></option><worldbody>{body}</worldbody></mujoco>')
+
+
+# ---------------------------------------------------------------- integrators
+
+def run_numpy(q0, dt, steps, method):
+    q, qd, zero = q0.copy(), np.zeros(N), np.zeros(N)
+    fd = dyn.forward_dynamics
+    for _ in range(steps):
+        if method == "euler":        # semi-implicit (symplectic) Euler: velocity first
+            qd = qd + dt * fd(q, qd, zero)
+            q = q + dt * qd
+        else:
+            q, qd = _rk4(lambda a, b: fd(a, b, zero), q, qd, dt)
+    return q
+
+
+def run_pinocchio(pm, q0, dt, steps, method):
+    model, data = pm
+    q, qd, zero = q0.copy(), np.zeros(N), np.zeros(N)
+    for _ in range(steps):
+        if method == "euler":
+            qd = qd + dt * pin.aba(model, data, q, qd, zero)
+            q = q + dt * qd
+        else:
+            q, qd = _rk4(lambda a, b: pin.aba(model, data, a, b, zero).copy(), q, qd, dt)
+    return q
+
+
+def _rk4(acc, q, qd, h):
+    k1q, k1v = qd, acc(q, qd)
+    k2q, k2v = qd + h / 2 * k1v, acc(q + h / 2 * k1q, qd + h / 2 * k1v)
+    k3q, k3v = qd + h / 2 * k2v, acc(q + h / 2 * k2q, qd + h / 2 * k2v)
+    k4q, k4v = qd + h * k3v, acc(q + h * k3q, qd + h * k3v)
+    return (q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q),
+            qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
+
+
+def run_mujoco(mj, q0, steps):
+    import mujoco
+    model, data = mj
+    mujoco.mj_resetData(model, data)
+    data.qpos[:] = q0
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+    return data.qpos.copy()
+
+
+def cpu_time(fn, repeat: int) -> float:
+    """Median CPU time of fn() over ``repeat`` runs (CPU, not wall: the machine is shared)."""
+    runs = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        runs.append(time.process_time() - t0)
+    return statistics.median(runs)
+
+
+def per_call(fn, configs, repeat: int) -> float:
+    def run():
+        for c in configs:
+            fn(*c)
+    return _report.median_time(run, repeat=repeat) / len(configs)
+
+
+# ---------------------------------------------------------------- the run
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small sizes; do not write docs")
+    args = ap.parse_args(argv)
+    import mujoco
+
+    repeat = 3 if args.quick else 7
+    n_cfg = 50 if args.quick else 300
+    sim_seconds = 0.1 if args.quick else 1.0
+    rng = np.random.default_rng(0)
+    Q = rng.uniform(RX150.lower, RX150.upper, size=(n_cfg, N))
+    QD = rng.uniform(-2, 2, size=(n_cfg, N))
+    QDD = rng.uniform(-10, 10, size=(n_cfg, N))
+    TAU = rng.uniform(-1, 1, size=(n_cfg, N))
+    pm = pinocchio_model()
+    model, data = pm
+
+    # Modern Robotics' Mlist/Glist: frames at the bodies' centres of mass, parallel to the base
+    b = dyn.rigid_bodies()
+    p, chain = np.zeros(3), [np.eye(4)]
+    for k in range(N):
+        p = p + b.offset[k]
+        T = np.eye(4)
+        T[:3, 3] = p + b.com[k]
+        chain.append(T)
+    T = np.eye(4)
+    T[:3, 3] = p + b.tip
+    chain.append(T)
+    Mlist = [mr.TransInv(chain[i]) @ chain[i + 1] for i in range(len(chain) - 1)]
+    Glist = [np.block([[b.inertia[k], np.zeros((3, 3))], [np.zeros((3, 3)),
+                                                         b.mass[k] * np.eye(3)]])
+             for k in range(N)]
+    S = np.array(RX150.Slist)
+    F0 = np.zeros(6)
+
+    # every engine must agree before any is timed
+    for q, qd, qdd, tau in zip(Q[:10], QD[:10], QDD[:10], TAU[:10]):
+        ref = dyn.inverse_dynamics(q, qd, qdd)
+        assert np.allclose(pin.rnea(model, data, q, qd, qdd), ref, atol=1e-10)
+        assert np.allclose(mr.InverseDynamics(q, qd, qdd, G, F0, Mlist, Glist, S), ref,
+                           atol=1e-10)
+        assert np.allclose(pin.aba(model, data, q, qd, tau), dyn.forward_dynamics(q, qd, tau),
+                           rtol=1e-7, atol=1e-7)
+    mj = {}
+    for name, dt in (("Euler", 1e-3), ("RK4", 1e-3), ("Euler5", 5e-3)):
+        m = mujoco.MjModel.from_xml_string(mujoco_xml(name.rstrip("5"), dt))
+        mj[name] = (m, mujoco.MjData(m))
+    m0, d0 = mj["Euler"]
+    for q, qd, tau in zip(Q[:10], QD[:10], TAU[:10]):
+        d0.qpos[:], d0.qvel[:], d0.qfrc_applied[:] = q, qd, tau
+        mujoco.mj_forward(m0, d0)
+        assert np.allclose(d0.qacc, dyn.forward_dynamics(q, qd, tau), rtol=1e-6, atol=1e-6)
+    d0.qfrc_applied[:] = 0
+
+    cfg = list(zip(Q, QD, QDD, TAU))
+    calls = [
+        ("gravity g(q)",
+         lambda q, qd, qdd, tau: dyn.gravity_torques(q),
+         lambda q, qd, qdd, tau: pin.computeGeneralizedGravity(model, data, q),
+         lambda q, qd, qdd, tau: mr.GravityForces(q, G, Mlist, Glist, S)),
+        ("mass matrix M(q)",
+         lambda q, qd, qdd, tau: dyn.mass_matrix(q),
+         lambda q, qd, qdd, tau: pin.crba(model, data, q),
+         lambda q, qd, qdd, tau: mr.MassMatrix(q, Mlist, Glist, S)),
+        ("inverse dynamics τ(q, q̇, q̈)",
+         lambda q, qd, qdd, tau: dyn.inverse_dynamics(q, qd, qdd),
+         lambda q, qd, qdd, tau: pin.rnea(model, data, q, qd, qdd),
+         lambda q, qd, qdd, tau: mr.InverseDynamics(q, qd, qdd, G, F0, Mlist, Glist, S)),
+        ("forward dynamics q̈(q, q̇, τ)",
+         lambda q, qd, qdd, tau: dyn.forward_dynamics(q, qd, tau),
+         lambda q, qd, qdd, tau: pin.aba(model, data, q, qd, tau),
+         lambda q, qd, qdd, tau: mr.ForwardDynamics(q, qd, tau, G, F0, Mlist, Glist, S)),
+        ("Coriolis matrix C(q, q̇)",
+         lambda q, qd, qdd, tau: dyn.coriolis_matrix(q, qd),
+         lambda q, qd, qdd, tau: pin.computeCoriolisMatrix(model, data, q, qd),
+         None),
+    ]
+    rows = []
+    for what, ours, pinf, mrf in calls:
+        t_ours = per_call(ours, cfg, repeat)
+        t_pin = per_call(pinf, cfg, repeat)
+        t_mr = per_call(mrf, cfg[: n_cfg // 5], max(3, repeat // 2)) if mrf else None
+        rows.append((what, t_ours, t_pin, t_mr))
+        print(f"{what}: {t_ours * 1e6:.1f} µs ours, {t_pin * 1e6:.2f} µs pinocchio"
+              + (f", {t_mr * 1e6:.0f} µs MR" if t_mr else ""), flush=True)
+
+    # one simulated second of free fall (τ = 0) from each pose; reference: pinocchio's ABA
+    # with RK4 at 0.01 ms
+    steps1 = round(sim_seconds / 1e-3)
+    steps5 = round(sim_seconds / 5e-3)
+    ref_dt = 1e-5 if not args.quick else 1e-4
+    refs = {name: run_pinocchio(pm, q0, ref_dt, round(sim_seconds / ref_dt), "rk4")
+            for name, q0 in POSES.items()}
+    print("references done", flush=True)
+    q0 = POSES["reaching (0.3, 0.6, -0.4, 0.3, 0.5)"]
+    cases = [
+        ("rx150lab `forward_dynamics`, semi-implicit Euler", "1 ms",
+         lambda q: run_numpy(q, 1e-3, steps1, "euler")),
+        ("rx150lab `forward_dynamics`, RK4", "1 ms", lambda q: run_numpy(q, 1e-3, steps1, "rk4")),
+        ("rx150lab `forward_dynamics`, semi-implicit Euler", "5 ms",
+         lambda q: run_numpy(q, 5e-3, steps5, "euler")),
+        ("pinocchio `aba`, semi-implicit Euler (Python loop)", "1 ms",
+         lambda q: run_pinocchio(pm, q, 1e-3, steps1, "euler")),
+        ("pinocchio `aba`, RK4 (Python loop)", "1 ms",
+         lambda q: run_pinocchio(pm, q, 1e-3, steps1, "rk4")),
+        ("MuJoCo `mj_step`, Euler (semi-implicit)", "1 ms",
+         lambda q: run_mujoco(mj["Euler"], q, steps1)),
+        ("MuJoCo `mj_step`, RK4", "1 ms", lambda q: run_mujoco(mj["RK4"], q, steps1)),
+        ("MuJoCo `mj_step`, Euler (semi-implicit)", "5 ms",
+         lambda q: run_mujoco(mj["Euler5"], q, steps5)),
+    ]
+    sim_rows = []
+    for what, dt, fn in cases:
+        cost = cpu_time(lambda fn=fn: fn(q0), repeat) / sim_seconds
+        errs = [float(np.abs(fn(q) - refs[name]).max()) for name, q in POSES.items()]
+        sim_rows.append((what, dt, cost, errs))
+        print(f"{what} {dt}: {cost * 1e3:.1f} ms CPU per simulated s, errors "
+              f"{', '.join(f'{e:.1e}' for e in errs)}", flush=True)
+
+    lines = [
+        "## Dynamics",
+        "",
+        "`python benchmarks/dynamics.py` — rx150lab.dynamics (plain numpy, Newton-Euler in the "
+        "base frame) against pinocchio (C++) and Modern Robotics (numpy, what the Interbotix "
+        "Python API calls) in the same run, on the same lumped model (the URDF's inertials, "
+        "fingers at 26 mm, placeholders massless); every engine is first checked to agree. "
+        f"{n_cfg} configurations drawn inside the joint limits (seed 0), speeds ±2 rad/s, "
+        "accelerations ±10 rad/s²; wall time per call, median of "
+        f"{repeat} runs over all of them (Modern Robotics over a fifth).",
+        "",
+        "| what | rx150lab | pinocchio | rx150lab ÷ pinocchio | Modern Robotics | "
+        "MR ÷ rx150lab |",
+        "|---|---|---|---|---|---|",
+    ]
+    for what, t, tp, tm in rows:
+        lines.append(f"| {what} | {_report.fmt_time(t)} | {_report.fmt_time(tp)} | "
+                     f"{t / tp:.0f}× | {_report.fmt_time(tm) if tm else '—'} | "
+                     f"{f'{tm / t:.0f}×' if tm else '—'} |")
+    t_euler = sim_rows[0][2]
+    lines += [
+        "",
+        f"One simulated second of free fall (τ = 0, no joint limits, no friction): CPU time "
+        f"(process time, median of {repeat}) from the reaching pose, and the largest joint "
+        "error after 1 s against pinocchio's ABA integrated with RK4 at 0.01 ms, from each of "
+        f"three poses ({'; '.join(POSES)}). The arm falls and swings freely for the whole "
+        "second, a hard case for an integrator; a position-controlled servo holds it near its "
+        "goal instead.",
+        "",
+        "| integrator | step | CPU per simulated s | ÷ numpy Euler 1 ms | "
+        + " | ".join(f"error after 1 s: {name.split(' (')[0]}" for name in POSES) + " |",
+        "|---|---|---|---|" + "---|" * len(POSES),
+    ]
+    for what, dt, cost, errs in sim_rows:
+        lines.append(f"| {what} | {dt} | {_report.fmt_time(cost)} | {cost / t_euler:.2f} | "
+                     + " | ".join(f"{e:.1e} rad" for e in errs) + " |")
+    load = os.getloadavg()[0]
+    lines += ["", f"Machine: {_report.machine()}, pinocchio {pin.__version__}, MuJoCo "
+                  f"{mujoco.__version__}; single-threaded; load average {load:.1f} at the end "
+                  "(the 2 cores were shared with other work during the run, which inflates "
+                  "every time; the ratios, measured in the same run, less)."]
+    text = "\n".join(lines)
+    print(text)
+    if not args.quick:
+        _report.write_section("dynamics", text)
+        print(f"\nwrote {_report.DOC}")
+    return 0
+
+
+if __name__ == "__main__":
+    start = time.time()
+    code = main()
+    print(f"({time.time() - start:.1f} s)")
+    raise SystemExit(code)
