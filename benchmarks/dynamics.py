@@ -37,6 +37,8 @@ G = np.array([0.0, 0.0, -dyn.GRAVITY])
 POSES = {"L pose (q = 0)": np.zeros(N),
          "reaching (0.3, 0.6, -0.4, 0.3, 0.5)": np.array([0.3, 0.6, -0.4, 0.3, 0.5]),
          "folded (-0.8, -1.2, 1.1, 0.9, -1.0)": np.array([-0.8, -1.2, 1.1, 0.9, -1.0])}
+#: when the joint error is read (s): after the first swing, and after 1 s
+CHECKS = (0.1, 1.0)
 
 
 # ---------------------------------------------------------------- the same model, three engines
@@ -77,28 +79,35 @@ def mujoco_xml(integrator: str, dt: float) -> str:
 
 # ---------------------------------------------------------------- integrators
 
-def run_numpy(q0, dt, steps, method):
-    q, qd, zero = q0.copy(), np.zeros(N), np.zeros(N)
-    fd = dyn.forward_dynamics
-    for _ in range(steps):
+def _integrate(acc, q0, dt, steps, method):
+    """q after ``steps`` steps of dt from rest at q0, and at every ``steps // len(CHECKS)``."""
+    q, qd = q0.copy(), np.zeros(N)
+    marks, out = _marks(steps), []
+    for i in range(1, steps + 1):
         if method == "euler":        # semi-implicit (symplectic) Euler: velocity first
-            qd = qd + dt * fd(q, qd, zero)
+            qd = qd + dt * acc(q, qd)
             q = q + dt * qd
         else:
-            q, qd = _rk4(lambda a, b: fd(a, b, zero), q, qd, dt)
-    return q
+            q, qd = _rk4(acc, q, qd, dt)
+        if i in marks:
+            out.append(q.copy())
+    return out
+
+
+def _marks(steps):
+    return {round(steps * c / CHECKS[-1]) for c in CHECKS}
+
+
+def run_numpy(q0, dt, steps, method):
+    zero = np.zeros(N)
+    return _integrate(lambda a, b: dyn.forward_dynamics(a, b, zero), q0, dt, steps, method)
 
 
 def run_pinocchio(pm, q0, dt, steps, method):
     model, data = pm
-    q, qd, zero = q0.copy(), np.zeros(N), np.zeros(N)
-    for _ in range(steps):
-        if method == "euler":
-            qd = qd + dt * pin.aba(model, data, q, qd, zero)
-            q = q + dt * qd
-        else:
-            q, qd = _rk4(lambda a, b: pin.aba(model, data, a, b, zero).copy(), q, qd, dt)
-    return q
+    zero = np.zeros(N)
+    return _integrate(lambda a, b: pin.aba(model, data, a, b, zero).copy(), q0, dt, steps,
+                      method)
 
 
 def _rk4(acc, q, qd, h):
@@ -115,9 +124,12 @@ def run_mujoco(mj, q0, steps):
     model, data = mj
     mujoco.mj_resetData(model, data)
     data.qpos[:] = q0
-    for _ in range(steps):
+    marks, out = _marks(steps), []
+    for i in range(1, steps + 1):
         mujoco.mj_step(model, data)
-    return data.qpos.copy()
+        if i in marks:
+            out.append(data.qpos.copy())
+    return out
 
 
 def cpu_time(fn, repeat: int) -> float:
@@ -131,10 +143,12 @@ def cpu_time(fn, repeat: int) -> float:
 
 
 def per_call(fn, configs, repeat: int) -> float:
+    """CPU time per call: the median over ``repeat`` runs of the mean over the configurations."""
     def run():
         for c in configs:
             fn(*c)
-    return _report.median_time(run, repeat=repeat) / len(configs)
+    run()   # warm-up
+    return cpu_time(run, repeat) / len(configs)
 
 
 # ---------------------------------------------------------------- the run
@@ -147,7 +161,7 @@ def main(argv=None) -> int:
 
     repeat = 3 if args.quick else 7
     n_cfg = 50 if args.quick else 300
-    sim_seconds = 0.1 if args.quick else 1.0
+    sim_seconds = CHECKS[-1]
     rng = np.random.default_rng(0)
     Q = rng.uniform(RX150.lower, RX150.upper, size=(n_cfg, N))
     QD = rng.uniform(-2, 2, size=(n_cfg, N))
@@ -229,7 +243,7 @@ def main(argv=None) -> int:
     # with RK4 at 0.01 ms
     steps1 = round(sim_seconds / 1e-3)
     steps5 = round(sim_seconds / 5e-3)
-    ref_dt = 1e-5 if not args.quick else 1e-4
+    ref_dt = 1e-5 if not args.quick else 1e-4   # RK4's error ~dt⁴: far below any column
     refs = {name: run_pinocchio(pm, q0, ref_dt, round(sim_seconds / ref_dt), "rk4")
             for name, q0 in POSES.items()}
     print("references done", flush=True)
@@ -253,10 +267,13 @@ def main(argv=None) -> int:
     sim_rows = []
     for what, dt, fn in cases:
         cost = cpu_time(lambda fn=fn: fn(q0), repeat) / sim_seconds
-        errs = [float(np.abs(fn(q) - refs[name]).max()) for name, q in POSES.items()]
+        errs = []
+        for name, q in POSES.items():
+            got = fn(q)
+            errs.append([float(np.abs(a - r).max()) for a, r in zip(got, refs[name])])
         sim_rows.append((what, dt, cost, errs))
-        print(f"{what} {dt}: {cost * 1e3:.1f} ms CPU per simulated s, errors "
-              f"{', '.join(f'{e:.1e}' for e in errs)}", flush=True)
+        print(f"{what} {dt}: {cost * 1e3:.1f} ms CPU per simulated s, errors {errs}",
+              flush=True)
 
     lines = [
         "## Dynamics",
@@ -267,7 +284,8 @@ def main(argv=None) -> int:
         "fingers at 26 mm, placeholders massless); every engine is first checked to agree. "
         f"{n_cfg} configurations drawn inside the joint limits (seed 0), speeds ±2 rad/s, "
         "accelerations ±10 rad/s²; wall time per call, median of "
-        f"{repeat} runs over all of them (Modern Robotics over a fifth).",
+        f"{repeat} runs over all of them (Modern Robotics over a fifth). CPU (process) time "
+        "per call, not wall time: the machine was shared.",
         "",
         "| what | rx150lab | pinocchio | rx150lab ÷ pinocchio | Modern Robotics | "
         "MR ÷ rx150lab |",
@@ -282,18 +300,21 @@ def main(argv=None) -> int:
         "",
         f"One simulated second of free fall (τ = 0, no joint limits, no friction): CPU time "
         f"(process time, median of {repeat}) from the reaching pose, and the largest joint "
-        "error after 1 s against pinocchio's ABA integrated with RK4 at 0.01 ms, from each of "
-        f"three poses ({'; '.join(POSES)}). The arm falls and swings freely for the whole "
-        "second, a hard case for an integrator; a position-controlled servo holds it near its "
-        "goal instead.",
+        "error after 0.1 s and 1 s against pinocchio's ABA integrated with RK4 at 0.01 ms, "
+        f"from each of three poses ({'; '.join(POSES)}). The arm falls and swings freely for "
+        "the whole second, its light wrist whipping round: a chaotic motion, in which any "
+        "error grows fast, so the 1 s column is a hard test; a position-controlled servo holds "
+        "the arm near its goal instead.",
         "",
         "| integrator | step | CPU per simulated s | ÷ numpy Euler 1 ms | "
-        + " | ".join(f"error after 1 s: {name.split(' (')[0]}" for name in POSES) + " |",
-        "|---|---|---|---|" + "---|" * len(POSES),
+        + " | ".join(f"error at {c:g} s: {name.split(' (')[0]}" for c in CHECKS
+                     for name in POSES) + " |",
+        "|---|---|---|---|" + "---|" * (len(POSES) * len(CHECKS)),
     ]
     for what, dt, cost, errs in sim_rows:
+        cells = [f"{errs[p][c]:.1e} rad" for c in range(len(CHECKS)) for p in range(len(POSES))]
         lines.append(f"| {what} | {dt} | {_report.fmt_time(cost)} | {cost / t_euler:.2f} | "
-                     + " | ".join(f"{e:.1e} rad" for e in errs) + " |")
+                     + " | ".join(cells) + " |")
     load = os.getloadavg()[0]
     lines += ["", f"Machine: {_report.machine()}, pinocchio {pin.__version__}, MuJoCo "
                   f"{mujoco.__version__}; single-threaded; load average {load:.1f} at the end "
