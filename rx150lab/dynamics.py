@@ -228,6 +228,15 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a.take(_I1, ax) * b.take(_I2, bx) - a.take(_I2, ax) * b.take(_I1, bx)
 
 
+_SKEW_INDEX = np.array([[0, 2, 1], [2, 0, 0], [1, 0, 0]])
+_SKEW_SIGN = np.array([[0.0, -1.0, 1.0], [1.0, 0.0, -1.0], [-1.0, 1.0, 0.0]])
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """[v]×, (n, 3) -> (n, 3, 3): the matrix with [v]× u = v × u."""
+    return v.take(_SKEW_INDEX, axis=1) * _SKEW_SIGN
+
+
 class _Frames:
     """The bodies at q, in base_link: orientations R (n,3,3), joint points o (n,3), joint axes z
     (n,3), centres of mass c (n,3), inertias about them I (n,3,3), the tip point (3,)."""
@@ -277,22 +286,22 @@ def _newton_euler(f: _Frames, qd: np.ndarray, qdd: np.ndarray, g: np.ndarray,
     # forward: angular velocity and acceleration of body k (running sums out the chain)
     w = np.cumsum(z * qd[:, None], axis=0)
     wd = np.cumsum(z * qdd[:, None] + _cross(w, z) * qd[:, None], axis=0)
-    # acceleration of each joint point, rigidly carried by the body before it; the base
-    # accelerating up at g stands in for gravity on every link
-    r = o[1:] - o[:-1]
-    step = _cross(wd[:-1], r) + _cross(w[:-1], _cross(w[:-1], r))
+    # a point p on body k accelerates as o_k does plus A_k (p − o_k), A_k = [ω̇_k]× + [ω_k]×²;
+    # each joint point rides on the body before it, and the base accelerating up at g stands
+    # in for gravity on every link
+    W = _skew(w)
+    A = _skew(wd) + W @ W
+    r = (o[1:] - o[:-1])[..., None]
     ao = np.empty_like(o)
     ao[0] = -g
-    ao[1:] = -g + np.cumsum(step, axis=0)
-    d = c - o
-    ac = ao + _cross(wd, d) + _cross(w, _cross(w, d))
+    ao[1:] = -g + np.cumsum((A[:-1] @ r)[..., 0], axis=0)
+    ac = ao + (A @ (c - o)[..., None])[..., 0]
     # Newton and Euler for each body: net force, and net moment about the base origin
     F = b.mass[:, None] * ac
-    Iw = np.einsum("kij,kj->ki", f.I, w)
-    N = np.einsum("kij,kj->ki", f.I, wd) + _cross(w, Iw) + _cross(c, F)
+    Iw = f.I @ np.stack((wd, w), axis=-1)                       # I ω̇ and I ω
+    N = Iw[..., 0] + (W @ Iw[..., 1:])[..., 0] + _cross(c, F)
     if payload:
-        de = f.tip - o[-1]
-        Fe = payload * (ao[-1] + _cross(wd[-1], de) + _cross(w[-1], _cross(w[-1], de)))
+        Fe = payload * (ao[-1] + A[-1] @ (f.tip - o[-1]))
         F[-1] += Fe
         N[-1] += _cross(f.tip, Fe)
     # backward: everything beyond joint i, summed from the tip, taken about o_i along z_i
