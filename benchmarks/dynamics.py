@@ -283,9 +283,9 @@ def main(argv=None) -> int:
         "Python API calls) in the same run, on the same lumped model (the URDF's inertials, "
         "fingers at 26 mm, placeholders massless); every engine is first checked to agree. "
         f"{n_cfg} configurations drawn inside the joint limits (seed 0), speeds ±2 rad/s, "
-        "accelerations ±10 rad/s²; wall time per call, median of "
-        f"{repeat} runs over all of them (Modern Robotics over a fifth). CPU (process) time "
-        "per call, not wall time: the machine was shared.",
+        "accelerations ±10 rad/s²; CPU (process) time per call, not wall time, as the machine "
+        f"was shared: the median of {repeat} runs over all of them (Modern Robotics over a "
+        "fifth).",
         "",
         "| what | rx150lab | pinocchio | rx150lab ÷ pinocchio | Modern Robotics | "
         "MR ÷ rx150lab |",
