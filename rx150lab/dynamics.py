@@ -46,7 +46,7 @@ from .model import RX150, ArmModel
 __all__ = [
     "GRAVITY", "RigidBodies", "rigid_bodies", "gravity_torques", "mass_matrix",
     "inverse_dynamics", "forward_dynamics", "coriolis_torques", "coriolis_matrix",
-    "payload_regressor",
+    "payload_regressor", "regressor", "standard_parameters", "PARAMETER_NAMES",
 ]
 
 #: Standard gravity used here, m/s², along −z of base_link (pinocchio's default 9.81, not 9.80665)
@@ -449,3 +449,72 @@ def payload_regressor(q: ArrayLike, qd: ArrayLike | None = None, qdd: ArrayLike 
     qdd = np.zeros(n) if qdd is None else _q(qdd, model, "qdd", "joint accelerations")
     # the tip's acceleration J q̈ + J̇ q̇, from one Newton-Euler pass with a unit payload
     return (_newton_euler(f, qd, qdd, g, 1.0) - _newton_euler(f, qd, qdd, g, 0.0))
+
+
+#: the order of one body's ten standard parameters in ``regressor`` (pinocchio's): mass, first
+#: moment m·c, and the inertia about the body frame's origin, all in the body (child-link) frame
+PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+# the inertia entries' symmetric basis matrices, in PARAMETER_NAMES order
+_INERTIA_BASIS = np.zeros((6, 3, 3))
+for _j, (_a, _b) in enumerate(((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))):
+    _INERTIA_BASIS[_j, _a, _b] = _INERTIA_BASIS[_j, _b, _a] = 1.0
+
+
+def standard_parameters(model: ArmModel = RX150, finger: float | None = None) -> np.ndarray:
+    """π (10 n,): every body's standard parameters (``PARAMETER_NAMES``), so that
+    ``regressor(q, qd, qdd) @ standard_parameters() == inverse_dynamics(q, qd, qdd)``.
+
+    >>> pi = standard_parameters()
+    >>> pi.shape, round(float(pi[0]), 6)        # the shoulder link's mass first
+    ((50,), 0.257774)
+    """
+    b = rigid_bodies(model, finger)
+    c = b.com
+    I_o = b.inertia + b.mass[:, None, None] * (np.einsum("ki,ki->k", c, c)[:, None, None]
+                                               * np.eye(3) - c[:, :, None] * c[:, None, :])
+    tri = I_o[:, [0, 0, 1, 0, 1, 2], [0, 1, 1, 2, 2, 2]]
+    return np.concatenate([b.mass[:, None], b.mass[:, None] * c, tri], axis=1).ravel()
+
+
+def regressor(q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, model: ArmModel = RX150,
+              finger: float | None = None) -> np.ndarray:
+    """Y (n, 10 n): the joint torques are linear in the bodies' standard parameters,
+    τ = Y(q, q̇, q̈) π, for identifying them from measured torques (body k's ten columns at
+    10 k ... 10 k + 9, in ``PARAMETER_NAMES`` order; π from ``standard_parameters``).
+
+    >>> q, qd, qdd = [0.1, 0.5, -0.3, 0.2, 0.4], [0.3, -0.2, 0.5, 1.0, 2.0], [1, 0, -1, 2, 3]
+    >>> bool(np.allclose(regressor(q, qd, qdd) @ standard_parameters(),
+    ...                  inverse_dynamics(q, qd, qdd)))
+    True
+    """
+    b = rigid_bodies(model, finger)
+    f = _Frames(b, _q(q, model))
+    qd = _q(qd, model, "qd", "joint speeds")
+    qdd = _q(qdd, model, "qdd", "joint accelerations")
+    n, z, o, R = len(b.mass), f.z, f.o, f.R
+    g = _gravity_vector()
+    w = np.cumsum(z * qd[:, None], axis=0)
+    wd = np.cumsum(z * qdd[:, None] + _cross(w, z) * qd[:, None], axis=0)
+    W = _skew(w)
+    A = _skew(wd) + W @ W
+    ao = np.empty_like(o)
+    ao[0] = -g
+    ao[1:] = -g + np.cumsum((A[:-1] @ (o[1:] - o[:-1])[..., None])[..., 0], axis=0)
+    # per body k and parameter j: the force F and the moment about o_k that a unit parameter
+    # needs, in base_link (the first moment's axes and the inertia basis turned by R_k)
+    F = np.zeros((n, 10, 3))
+    N = np.zeros((n, 10, 3))
+    F[:, 0] = ao
+    u = R.transpose(0, 2, 1)                                     # u[k, j] = R_k e_j
+    F[:, 1:4] = np.einsum("kxy,kjy->kjx", A, u)
+    N[:, 1:4] = _cross(u, ao[:, None, :])
+    Ib = np.einsum("kxa,jab,kyb->kjxy", R, _INERTIA_BASIS, R)     # R E_j Rᵀ
+    Iwd = np.einsum("kjxy,ky->kjx", Ib, wd)
+    Iw = np.einsum("kjxy,ky->kjx", Ib, w)
+    N[:, 4:] = Iwd + _cross(w[:, None, :], Iw)
+    # τ_i = z_i · (N_k + (o_k − o_i) × F_k) for the bodies k ≥ i beyond joint i
+    lever = o[None, :, None, :] - o[:, None, None, :]            # (i, k, 1, 3)
+    moment = N[None] + _cross(lever, F[None])                    # (i, k, 10, 3)
+    Y = np.einsum("ix,ikjx->ikj", z, moment) * b._upper[:, :, None]
+    return Y.reshape(n, n * 10)

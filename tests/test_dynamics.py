@@ -151,6 +151,18 @@ def test_coriolis_matches_pinocchio(pinm, q, qd, m):
     assert np.allclose(C @ qd, Cp @ qd, rtol=1e-9, atol=1e-12)
 
 
+@settings(max_examples=30, deadline=None)
+@given(q=angles, qd=speeds, qdd=accels)
+def test_the_standard_regressor_is_pinocchios(pinm, q, qd, qdd):
+    model, data = pinm[0.0]
+    Y = dyn.regressor(q, qd, qdd)
+    assert np.allclose(Y, pin.computeJointTorqueRegressor(model, data, q, qd, qdd), atol=1e-10)
+    pi = dyn.standard_parameters()
+    ref = np.concatenate([model.inertias[j].toDynamicParameters() for j in range(1, N + 1)])
+    assert np.allclose(pi, ref, rtol=1e-12, atol=1e-15)
+    assert np.allclose(Y @ pi, dyn.inverse_dynamics(q, qd, qdd), atol=1e-11)
+
+
 def test_the_finger_position_is_honoured():
     q = np.array([0.3, 0.2, -0.4, 0.6, 1.1])
     for finger in (0.015, 0.037):
@@ -410,6 +422,7 @@ def test_free_motion_conserves_energy(q0):
      "tau has shape (4,)"),
     (lambda: dyn.coriolis_matrix(np.zeros(5), [0, 0, 0, 0, math.inf]), ValueError, "qd[4]"),
     (lambda: dyn.payload_regressor(np.zeros(5), qd=[1, 2]), ValueError, "qd has shape"),
+    (lambda: dyn.regressor(np.zeros(5), np.zeros(5), [None] * 5), TypeError, "qdd = [None"),
     (lambda: dyn.mass_matrix(np.zeros(5), model="rx150"), TypeError, "ArmModel"),
     (lambda: dyn.mass_matrix(np.zeros(5), model=dataclasses.replace(RX150, inertials=())),
      ValueError, "no inertials"),
