@@ -422,7 +422,7 @@ def test_free_motion_conserves_energy(q0):
      "tau has shape (4,)"),
     (lambda: dyn.coriolis_matrix(np.zeros(5), [0, 0, 0, 0, math.inf]), ValueError, "qd[4]"),
     (lambda: dyn.payload_regressor(np.zeros(5), qd=[1, 2]), ValueError, "qd has shape"),
-    (lambda: dyn.regressor(np.zeros(5), np.zeros(5), [None] * 5), TypeError, "qdd = [None"),
+    (lambda: dyn.regressor(np.zeros(5), np.zeros(5), ["fast"] * 5), TypeError, "qdd = ["),
     (lambda: dyn.mass_matrix(np.zeros(5), model="rx150"), TypeError, "ArmModel"),
     (lambda: dyn.mass_matrix(np.zeros(5), model=dataclasses.replace(RX150, inertials=())),
      ValueError, "no inertials"),
