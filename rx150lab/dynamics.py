@@ -198,7 +198,7 @@ def _vector(v, name: str, n: int, what: str) -> np.ndarray:
 
 
 def _payload(m) -> float:
-    if m == 0.0 and type(m) in (float, int):
+    if type(m) in (float, int) and m == 0.0:
         return 0.0
     return arguments.real_scalar(m, "payload_kg", "a point mass at the gripper centre in kg",
                                  lo=0.0, hi=_MAX_PAYLOAD, unit="kg")

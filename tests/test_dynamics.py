@@ -178,7 +178,6 @@ def test_keeping_the_placeholders_is_what_the_urdf_with_them_gives():
     model, data = _pin_model(placeholders=True)
     Mp = pin.crba(model, data, q)
     Mp = np.triu(Mp) + np.triu(Mp, 1).T
-    with_ph = dyn.RigidBodies   # noqa: F841 (the type)
     b = dyn.rigid_bodies(placeholders=True)
     assert b.mass.sum() == pytest.approx(dyn.rigid_bodies().mass.sum() + 0.003)
     # the three 0.001 kg m² placeholders sit on the wrist-rotate axis: +0.003 kg m² exactly,
@@ -416,6 +415,7 @@ def test_free_motion_conserves_energy(q0):
     (lambda: dyn.gravity_torques(np.zeros(5), -0.1), ValueError, "payload_kg = -0.1"),
     (lambda: dyn.gravity_torques(np.zeros(5), "50g"), TypeError, "payload_kg = '50g'"),
     (lambda: dyn.gravity_torques(np.zeros(5), 500), ValueError, "between 0 and 100"),
+    (lambda: dyn.gravity_torques(np.zeros(5), np.zeros(2)), TypeError, "payload_kg"),
     (lambda: dyn.mass_matrix(np.zeros(5), finger=0.1), ValueError, "finger = 0.1"),
     (lambda: dyn.inverse_dynamics(np.zeros(5), np.zeros(5), "fast"), TypeError, "qdd"),
     (lambda: dyn.forward_dynamics(np.zeros(5), np.zeros(5), np.zeros(4)), ValueError,
