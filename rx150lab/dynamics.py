@@ -189,12 +189,24 @@ def _lump(model: ArmModel, finger: float, placeholders: bool) -> RigidBodies:
 
 # ---------------------------------------------------------------- argument checks (hot path)
 
-def _vector(v, name: str, n: int, what: str) -> np.ndarray:
-    """A (n,) float array; the common case in one test, ``arguments`` words the error."""
+#: the largest magnitude each input may have: far beyond the arm (π rad/s, 18 N m), but small
+#: enough that squares and products stay finite; 1e6 rad is the kinematics' own bound
+_BOUND = {"q": 1e6, "qd": 1e4, "qdd": 1e8, "tau": 1e6}
+
+
+def _vector(v, name: str, n: int, what: str, unit: str) -> np.ndarray:
+    """A (n,) float array within ``_BOUND``; the common case in one test (which NaN fails too),
+    ``arguments`` words the error."""
+    bound = _BOUND[name]
     if type(v) is np.ndarray and v.shape == (n,) and v.dtype == np.float64:
-        if np.isfinite(v).all():
+        if (np.abs(v) <= bound).all():
             return v
-    return arguments.real_array(v, name, (n,), what)
+    a = arguments.real_array(v, name, (n,), what)
+    if not (np.abs(a) <= bound).all():
+        i = int(np.argmax(np.abs(a)))
+        raise ValueError(f"{name}[{i}] = {a[i]:g} {unit}: {name} must be {what}, each within "
+                         f"±{bound:g} {unit}")
+    return a
 
 
 def _payload(m) -> float:
@@ -212,7 +224,7 @@ def _setup(model, finger, payload_kg):
 def _q(q, model: ArmModel, name: str = "q", what: str = "joint angles") -> np.ndarray:
     unit = {"q": "rad", "qd": "rad/s", "qdd": "rad/s²", "tau": "N m"}[name]
     return _vector(q, name, model.n_joints, f"the {model.n_joints} {what} "
-                   f"{model.joint_names} in {unit}")
+                   f"{model.joint_names} in {unit}", unit)
 
 
 # ---------------------------------------------------------------- kinematics of the bodies
