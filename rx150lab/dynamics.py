@@ -24,6 +24,10 @@ mid-range of ``model.gripper``), its servo horn at angle 0, and the URDF's place
 are left out (``inertia.py`` says why). A payload is a point mass at ee_gripper_link (the
 chain's last frame), ``payload_kg`` in kg.
 
+Cost: gravity about 0.1 ms, one forward-dynamics call about 0.3 ms of CPU on a shared 2-core
+machine (``benchmarks/dynamics.py``), so a 1 kHz simulator loop keeps up with real time;
+``docs/dynamics.md`` says which integrator to use.
+
 >>> import numpy as np
 >>> np.round(gravity_torques(np.zeros(5)), 3)          # the L pose, held still
 array([ 0.   , -0.984, -0.721, -0.188,  0.   ])
@@ -105,7 +109,7 @@ def rigid_bodies(model: ArmModel = RX150, finger: float | None = None,
 
     ``finger``: each finger's distance from the gripper centre, m (default mid-range of
     ``model.gripper``). ``placeholders=True`` keeps the URDF's 1 g / 0.001 kg m² frame-only
-    inertials, to see what they do (the wrist-rotate inertia grows about 30-fold).
+    inertials, to see what they do (the wrist-rotate inertia grows about 37-fold).
 
     >>> b = rigid_bodies()
     >>> b.links[4], round(float(b.mass.sum()), 6)
