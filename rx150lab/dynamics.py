@@ -86,9 +86,11 @@ class RigidBodies:
         object.__setattr__(self, "_K2", K @ K)
         object.__setattr__(self, "_sqrt_inertia", V * np.sqrt(np.clip(lam, 0, None))[:, None, :])
         object.__setattr__(self, "_sqrt_mass", np.sqrt(self.mass))
-        object.__setattr__(self, "_offset_col", self.offset[:, :, None])
-        object.__setattr__(self, "_axis_col", self.axis[:, :, None])
-        object.__setattr__(self, "_com_col", self.com[:, :, None])
+        object.__setattr__(self, "_eye", np.eye(3))
+        object.__setattr__(self, "_offset_axis", np.stack((self.offset, self.axis), axis=-1))
+        com_tip = np.stack((self.com, np.zeros_like(self.com)), axis=-1)
+        com_tip[-1, :, 1] = self.tip
+        object.__setattr__(self, "_com_tip", com_tip)
         # each body's weight held up: the support force of the gravity pass
         object.__setattr__(self, "_weight", np.outer(GRAVITY * self.mass, [0.0, 0.0, 1.0]))
         n = len(self.mass)
@@ -262,21 +264,25 @@ class _Frames:
     def __init__(self, b: RigidBodies, q: np.ndarray) -> None:
         s, co = np.sin(q), np.cos(q)
         # Rodrigues: the rotation of each joint about its own axis
-        Rl = np.eye(3) + s[:, None, None] * b._K + (1.0 - co)[:, None, None] * b._K2
+        Rl = b._eye + s[:, None, None] * b._K + (1.0 - co)[:, None, None] * b._K2
         n = len(q)
-        # orientations: R_k = R_{k-1} Rl_k (the one sequential step); joint points: each joint's
-        # origin offset turned by the body before it, summed out the chain
+        # orientations: R_k = R_{k-1} Rl_k (the one sequential step)
         R = np.empty((n + 1, 3, 3))
-        R[0] = np.eye(3)
+        R[0] = b._eye
         for k in range(n):
             np.matmul(R[k], Rl[k], out=R[k + 1])
-        o = np.cumsum(np.matmul(R[:-1], b._offset_col)[..., 0], axis=0)
+        # the body before each joint turns its origin offset and its axis (a joint's own
+        # rotation leaves its axis alone); joint points are the turned offsets summed out the chain
+        before = np.matmul(R[:-1], b._offset_axis)
+        o = np.cumsum(before[..., 0], axis=0)
         R = R[1:]
+        # each body turns its centre of mass (and the last one the tip)
+        after = np.matmul(R, b._com_tip)
         self.R, self.o, self.b = R, o, b
-        self.z = np.matmul(R, b._axis_col)[..., 0]
-        self.c = o + np.matmul(R, b._com_col)[..., 0]
+        self.z = before[..., 1]
+        self.c = o + after[..., 0]
         self.I = R @ b.inertia @ R.transpose(0, 2, 1)
-        self.tip = o[-1] + R[-1] @ b.tip
+        self.tip = o[-1] + after[-1, :, 1]
 
     def com_jacobians(self) -> tuple[np.ndarray, np.ndarray]:
         """Jv[i, k] = z_i × (c_k − o_i) and Z[i, k] = z_i for joints i ≤ k, else 0: column i of
