@@ -37,7 +37,6 @@ N = RX150.n_joints
 FINGER = 0.026          # the default: mid-range of 0.015..0.037 m
 G = np.array([0.0, 0.0, -9.81])
 
-finite = st.floats(-1.0, 1.0, allow_nan=False)
 angles = arrays(float, N, elements=st.floats(-1.0, 1.0)).map(
     lambda u: RX150.lower + (u + 1) / 2 * (RX150.upper - RX150.lower))
 speeds = arrays(float, N, elements=st.floats(-3.0, 3.0))
