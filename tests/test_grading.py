@@ -23,8 +23,9 @@ from rx150lab.grading import Limits, SimBusWorld, SuiteError, TaskCheck, load_su
 from rx150lab.grading.channel import Channel, ChannelClosed
 from rx150lab.grading.confine import landlock_abi
 from rx150lab.grading.engine import collect_submissions, grade_batch
+from rx150lab.grading.gradebook import write_grades
 from rx150lab.grading.notebook import NotebookInvalid, code_cells
-from rx150lab.grading.results import atomic_write, write_grades
+from rx150lab.grading.results import atomic_write
 from rx150lab.grading.runner import ForkServer
 
 DATA = Path(__file__).parent / "data" / "grading"

@@ -1,7 +1,8 @@
 """``rx150lab grade``: grade a class's notebooks, or build a Gradescope autograder.
 
     rx150lab grade --lab 01 --out grades/ submissions/ [--jobs 2] [--resume] [--checks DIR]
-                   [--timeout S] [--cell-timeout S] [--memory GiB] [--gradescope-zip out.zip]
+                   [--timeout S] [--cell-timeout S] [--memory GiB] [--roster CSV] [--lms NAME]
+                   [--gradescope-zip out.zip]
 
 Writes ``grades/grades.csv``, ``grades/<submission>/results.json`` (Gradescope's format) and
 ``feedback.md``; exits 0 when every submission was graded, whatever the scores; 1 when the
@@ -15,9 +16,12 @@ import math
 import os
 import sys
 
+from .lms import LMS_NAMES
+
 __all__ = ["configure", "run", "main"]
 
 PROG = "rx150lab grade"
+
 
 
 class UsageError(ValueError):
@@ -70,6 +74,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sandbox-user", metavar="USER",
                         help="when grading as root: run student code as USER (default: root "
                              "with every capability dropped)")
+    parser.add_argument("--roster", metavar="CSV",
+                        help="the class list (columns: a student ID, and optionally name and "
+                             "email): grades.csv and the Canvas/Moodle gradebooks name each "
+                             "student by it")
+    parser.add_argument("--lms", choices=LMS_NAMES, default="auto",
+                        help="how the submissions' files are named: a Canvas, Moodle, "
+                             "Blackboard or Gradescope download, or a folder per student "
+                             "(default: auto)")
     parser.add_argument("--gradescope-zip", metavar="ZIP",
                         help="also write a Gradescope autograder for this lab to ZIP")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
@@ -81,6 +93,8 @@ def _usage(args) -> None:
                          "--gradescope-zip ZIP")
     if args.submissions and not args.out:
         raise UsageError("--out DIR is needed: where grades.csv and the results go")
+    if getattr(args, "roster", None) and not os.path.isfile(args.roster):
+        raise ValueError(f"--roster {args.roster}: no such file")
     if args.checks and not os.path.isdir(args.checks):
         raise ValueError(f"--checks {args.checks}: no such folder")
     if args.sandbox_user:
@@ -132,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         batch = grade_batch(args.lab, args.submissions, args.out, jobs=args.jobs,
                             resume=args.resume, checks_dir=args.checks, limits=limits,
-                            progress=not args.quiet)
+                            progress=not args.quiet, roster=args.roster, lms=args.lms)
     except KeyboardInterrupt:
         print(f"error: interrupted; what was graded is in {args.out} (run again with "
               f"--resume to continue)", file=sys.stderr)
@@ -142,7 +156,8 @@ def run(args: argparse.Namespace) -> int:
         return 1
     if not args.quiet:
         print(summary_text(batch))
-        print(f"wrote {os.path.join(args.out, 'grades.csv')}")
+        print(f"wrote {os.path.join(args.out, 'grades.csv')} (one row per student), "
+              f"gradebook-canvas.csv and gradebook-moodle.csv")
     if not batch.all_graded:
         failed = [r.name for r in batch.results if r.status == "error"]
         print(f"error: the grader failed on {len(failed)} submission(s): "

@@ -134,12 +134,27 @@ def drop_privileges(uid: int | None = None, gid: int | None = None) -> None:
     or signal other users' processes; Landlock then confines the files it owns.
     """
     if os.geteuid() != 0:
+        if _has_capabilities():   # a user namespace's, as an unprivileged user: give them up
+            _clear_capabilities()
         return
     if uid is not None:
         os.setgroups([])
         os.setgid(gid if gid is not None else uid)
         os.setuid(uid)
         return
+    _clear_capabilities()
+
+
+def _has_capabilities() -> bool:
+    try:
+        with open("/proc/self/status") as f:
+            return any(line.startswith(("CapEff:", "CapPrm:")) and int(line.split()[1], 16)
+                       for line in f)
+    except (OSError, ValueError):
+        return True
+
+
+def _clear_capabilities() -> None:
     for cap in range(64):  # the bounding set: no later exec can regain a capability
         if _libc.prctl(_PR_CAPBSET_DROP, ctypes.c_ulong(cap), 0, 0, 0) != 0:
             break  # past the kernel's last capability (EINVAL)

@@ -20,9 +20,12 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import containment
 from .grade import Limits, SubmissionResult, grade_submission
+from .gradebook import StudentRow, write_grades, write_lms_gradebooks
 from .lanes import Lane, error_result, lane_cpus
-from .results import read_previous, safe_name, write_grades, write_submission
+from .lms import Identity, Roster, identify, parse_gradescope_metadata
+from .results import read_previous, safe_name, write_submission
 from .runner import ForkServer, SandboxUnavailable
 from .suite import Suite, load_suite
 
@@ -37,6 +40,9 @@ class Batch:
     wall_s: float = 0.0
     startup_s: float = 0.0
     landlock: int = 0
+    containment: str = ""
+    rows: list[StudentRow] = field(default_factory=list)   # one per student (gradebook)
+    absent: list[Identity] = field(default_factory=list)   # on the roster, no submission
 
     @property
     def all_graded(self) -> bool:
@@ -69,6 +75,28 @@ def collect_submissions(paths: list[str | Path]) -> list[tuple[str, Path]]:
         seen[name] += 1
         unique.append((name if seen[name] == 1 else f"{name}-{seen[name]}", p))
     return unique
+
+
+def identify_submissions(paths: list[str | Path], todo: list[tuple[str, Path]],
+                         lms: str = "auto", roster: Roster | None = None
+                         ) -> dict[str, Identity]:
+    """{submission name: its student} from each file's path inside the folder it was found in
+    (``lms.identify``; a Gradescope export's ``submission_metadata.yml`` is read there), matched
+    to ``roster`` when given."""
+    roots = [Path(p) for p in paths if Path(p).is_dir()]
+    gradescope: dict[str, Identity] = {}
+    for root in roots:
+        for meta in sorted(root.glob("**/submission_metadata.yml"))[:1]:
+            try:
+                gradescope.update(parse_gradescope_metadata(meta.read_text(encoding="utf-8")))
+            except (OSError, UnicodeDecodeError):
+                pass
+    found = {}
+    for name, path in todo:
+        root = next((r for r in roots if path.is_relative_to(r)), None)
+        who = identify(path.relative_to(root) if root else Path(path.name), lms, gradescope)
+        found[name] = roster.match(who) if roster is not None else who
+    return found
 
 
 class Progress:
@@ -133,17 +161,47 @@ def summary_text(batch: Batch) -> str:
         lines.append("checks most often failed:")
         for name, n in failed.most_common(5):
             lines.append(f"  {name}: {n} of {len(results)}")
+    lines += _student_lines(batch)
     return "\n".join(lines)
 
 
-def _warn_landlock(batch: Batch, limits: Limits, stream, progress: bool) -> None:
-    if not batch.landlock and limits.landlock and progress:
+def _student_lines(batch: Batch) -> list[str]:
+    lines = []
+    doubles = [row for row in batch.rows if row.others]
+    if doubles:
+        lines.append(f"students with more than one notebook: {len(doubles)} (one row each: "
+                     f"the latest when the names say when, else the best; see grades.csv)")
+        for row in doubles[:10]:
+            lines.append(f"  {row.identity.student}: {row.duplicates}")
+    strangers = [row for row in batch.rows if row.identity.on_roster is False]
+    if strangers:
+        lines.append(f"not on the roster: {len(strangers)}: "
+                     + ", ".join(row.kept.name for row in strangers[:10]))
+    if batch.absent:
+        lines.append(f"on the roster without a submission: {len(batch.absent)}: "
+                     + ", ".join(p.name or p.student for p in batch.absent[:10]))
+    return lines
+
+
+def _announce(batch: Batch, limits: Limits, stream, progress: bool) -> None:
+    if not progress:
+        return
+    if batch.containment:
+        stream.write(batch.containment + "\n")
+    if not batch.landlock and limits.landlock:
         stream.write("warning: this kernel has no Landlock, so student code can read and "
                      "write the files you can; grade untrusted code on Gradescope or in a "
                      "container\n")
 
 
-def _run_pool(pending, grade, jobs: int, batch: Batch, out: Path, lock, bar) -> None:
+def _write_tables(out: Path, batch: Batch, identities: dict[str, Identity]) -> None:
+    """grades.csv (one row per student) and the Canvas and Moodle gradebooks."""
+    batch.rows = write_grades(out, batch.results, identities)
+    write_lms_gradebooks(out, batch.rows, batch.suite.lab, batch.suite.max_score)
+
+
+def _run_pool(pending, grade, jobs: int, batch: Batch, out: Path, lock, bar,
+              identities: dict[str, Identity]) -> None:
     """``grade(name, path)`` for each pending submission, ``jobs`` at a time; each result is
     written the moment it comes."""
     pool = ThreadPoolExecutor(max_workers=max(1, jobs))
@@ -154,7 +212,7 @@ def _run_pool(pending, grade, jobs: int, batch: Batch, out: Path, lock, bar) -> 
             write_submission(out, result, batch.suite.lab, batch.suite.fingerprint)
             with lock:
                 batch.results.append(result)
-                write_grades(out, batch.results)
+                _write_tables(out, batch, identities)
             bar.update(result)
     except BaseException:  # Ctrl-C: stop now; what is written stays (--resume)
         pool.shutdown(wait=False, cancel_futures=True)
@@ -163,7 +221,8 @@ def _run_pool(pending, grade, jobs: int, batch: Batch, out: Path, lock, bar) -> 
 
 
 def _grade_in_lanes(pending, suite: Suite, checks_dir, limits: Limits, protect: list[str],
-                    jobs: int, batch: Batch, out: Path, lock, bar, stream, progress) -> None:
+                    jobs: int, batch: Batch, out: Path, lock, bar, stream, progress,
+                    identities) -> None:
     """``jobs`` grader processes (``lanes``), each pinned to a CPU while there are enough."""
     cpus = lane_cpus(min(jobs, len(pending)))
     lanes = [Lane(suite, checks_dir, limits, protect, cpu) for cpu in cpus]
@@ -174,7 +233,8 @@ def _grade_in_lanes(pending, suite: Suite, checks_dir, limits: Limits, protect: 
             free.put(lane)
         batch.startup_s = max(lane.startup_s for lane in lanes)
         batch.landlock = min(lane.landlock for lane in lanes)
-        _warn_landlock(batch, limits, stream, progress)
+        batch.containment = lanes[0].containment
+        _announce(batch, limits, stream, progress)
 
         def grade(name, path):
             lane = free.get()   # a Lane, or the CPU of one that died
@@ -190,7 +250,7 @@ def _grade_in_lanes(pending, suite: Suite, checks_dir, limits: Limits, protect: 
             finally:
                 free.put(lane if isinstance(lane, Lane) and lane.alive else cpu)
 
-        _run_pool(pending, grade, len(lanes), batch, out, lock, bar)
+        _run_pool(pending, grade, len(lanes), batch, out, lock, bar, identities)
     finally:
         for lane in lanes:
             lane.close()
@@ -198,12 +258,18 @@ def _grade_in_lanes(pending, suite: Suite, checks_dir, limits: Limits, protect: 
 
 def grade_batch(lab: str | int, submissions: list[str | Path], out: str | Path, *,
                 jobs: int = 1, resume: bool = False, checks_dir: str | Path | None = None,
-                limits: Limits | None = None, progress: bool = True, stream=None) -> Batch:
-    """Grade every submission into ``out`` (see the module docstring)."""
+                limits: Limits | None = None, progress: bool = True, stream=None,
+                roster: str | Path | Roster | None = None, lms: str = "auto") -> Batch:
+    """Grade every submission into ``out`` (see the module docstring); ``roster`` (a CSV or a
+    ``Roster``) and ``lms`` (the download's naming, ``lms.LMS_NAMES``) say who is who.
+    ``containment.RootRefused`` when grading as root where nothing bounds a fork bomb."""
     stream = stream or sys.stderr
     limits = limits or Limits()
     suite = load_suite(lab, checks_dir)
     todo = collect_submissions(submissions)
+    if roster is not None and not isinstance(roster, Roster):
+        roster = Roster.load(roster)
+    identities = identify_submissions(submissions, todo, lms, roster)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     batch = Batch(suite)
@@ -228,18 +294,24 @@ def grade_batch(lab: str | int, submissions: list[str | Path], out: str | Path, 
     if suite.source:
         protect.append(str(Path(suite.source).resolve().parent.parent))
     lock = threading.Lock()
+    if roster is not None:
+        batch.absent = roster.missing({who.student for who in identities.values()})
+    if pending:
+        containment.root_refusal(limits.sandbox_user)
     try:
         if pending and jobs > 1:
             _grade_in_lanes(pending, suite, checks_dir, limits, protect, jobs, batch, out, lock,
-                            bar, stream, progress)
+                            bar, stream, progress, identities)
         elif pending:
             with ForkServer() as server:
                 batch.startup_s = server.startup_s
                 batch.landlock = server.landlock
-                _warn_landlock(batch, limits, stream, progress)
+                batch.containment = containment.of_server(server, limits)
+                _announce(batch, limits, stream, progress)
                 _run_pool(pending, lambda name, path: grade_submission(
-                    path, name, suite, limits, server, protect), 1, batch, out, lock, bar)
+                    path, name, suite, limits, server, protect), 1, batch, out, lock, bar,
+                    identities)
     finally:
-        write_grades(out, batch.results)
+        _write_tables(out, batch, identities)
         batch.wall_s = time.monotonic() - t0
     return batch

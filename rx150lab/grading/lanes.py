@@ -92,6 +92,7 @@ class Lane:
         self._channel = Channel(ours.fileno(), ours.fileno())
         self.startup_s = 0.0
         self.landlock = 0
+        self.containment = ""
         try:
             self.proc = subprocess.Popen(
                 [sys.executable, "-s", "-c", code, str(theirs.fileno())],
@@ -123,6 +124,7 @@ class Lane:
                                      "(was a checks file edited just now?); grade again")
         self.startup_s = float(hello.get("startup_s", 0.0))
         self.landlock = int(hello.get("landlock", 0))
+        self.containment = str(hello.get("containment", ""))
 
     def _recv(self, timeout: float) -> dict:
         try:
@@ -230,7 +232,10 @@ def main(fd: int) -> None:
         channel.send({"error": f"a grading process could not start: {exc}"})
         return
     try:
+        from .containment import of_server
+
         channel.send({"fingerprint": suite.fingerprint, "landlock": server.landlock,
+                      "containment": of_server(server, limits),
                       "startup_s": time.perf_counter() - t0})
         while True:
             try:

@@ -1,4 +1,5 @@
-"""What grading writes: ``results.json`` (Gradescope's format), ``feedback.md``, ``grades.csv``.
+"""What grading writes for each submission: ``results.json`` (Gradescope's format) and
+``feedback.md`` (``grades.csv`` and the LMS gradebooks: ``gradebook``).
 
 Every file is written atomically (a temporary file in the same folder, flushed, then
 ``os.replace``), so an interrupted run leaves each file either whole or as it was, and
@@ -12,8 +13,6 @@ content hash, suite fingerprint) goes in ``extra_data``, which Gradescope keeps 
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import os
 import re
@@ -24,7 +23,7 @@ from ..check import CheckResult
 from .grade import STATUSES, SubmissionResult
 
 __all__ = ["atomic_write", "results_json", "feedback_markdown", "write_submission",
-           "read_previous", "write_grades", "safe_name", "CSV_FIELDS"]
+           "read_previous", "safe_name", "spreadsheet_cell", "CSV_FIELDS"]
 
 CSV_FIELDS = ["submission", "score", "max_score", "status", "message"]
 
@@ -134,18 +133,7 @@ def read_previous(out: Path, name: str, sha256: str, fingerprint: str
         return None
 
 
-def _cell(text: str) -> str:
-    # a spreadsheet runs a cell that starts with = + - @ as a formula: never for our text
+def spreadsheet_cell(text: str) -> str:
+    """``text`` as a spreadsheet shows it: one that starts with = + - @ would run as a formula
+    (a student's name, a message), so it gets a leading apostrophe."""
     return "'" + text if text[:1] in ("=", "+", "-", "@", "\t", "\r") else text
-
-
-def write_grades(out: Path, results: list[SubmissionResult]) -> None:
-    """``out/grades.csv``: one row per submission, sorted by name."""
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(CSV_FIELDS)
-    for r in sorted(results, key=lambda r: r.name):
-        message = r.message if len(r.message) <= 500 else r.message[:497] + "..."
-        writer.writerow([_cell(r.name), _fmt(r.score), _fmt(r.max_score), r.status,
-                         _cell(message)])
-    atomic_write(out / "grades.csv", buffer.getvalue())

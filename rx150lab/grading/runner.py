@@ -20,9 +20,35 @@ import tempfile
 import threading
 import time
 
+from .cgroup import Cgroups, SubmissionCgroup
 from .channel import Channel, ChannelClosed, ChannelError, ChannelTimeout
 
 __all__ = ["ForkServer", "Sandbox", "SandboxUnavailable"]
+
+
+def _cgroups() -> Cgroups | None:
+    """This grader's control groups, or None where it cannot make any (then the sandbox relies
+    on its PID namespace, its supervisor and ``RLIMIT_NPROC``)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    groups = Cgroups()
+    return groups if groups.usable else None
+
+
+def _outer_pid(candidates: set[int], supervisor: int, inner: int | None) -> int | None:
+    """The worker's pid as the grader sees it: the supervisor's child whose innermost pid
+    (its pid in the sandbox's PID namespace, ``NSpid``) is the one the supervisor reported."""
+    if inner is None:
+        return None
+    for pid in candidates:
+        try:
+            with open(f"/proc/{pid}/status") as f:
+                fields = dict(line.split(":", 1) for line in f if ":" in line)
+            if int(fields["PPid"]) == supervisor and int(fields["NSpid"].split()[-1]) == inner:
+                return pid
+        except (OSError, KeyError, ValueError, IndexError):
+            continue
+    return None
 
 
 class SandboxUnavailable(RuntimeError):
@@ -34,6 +60,7 @@ class ForkServer:
 
     def __init__(self, start_timeout: float = 120.0):
         self._lock = threading.Lock()
+        self.cgroups: Cgroups | None = None
         self._mpl = tempfile.mkdtemp(prefix="rx150lab-mpl-")
         self._cwd = tempfile.mkdtemp(prefix="rx150lab-zygote-")
         parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
@@ -63,8 +90,27 @@ class ForkServer:
         self.landlock = int(hello.get("landlock", 0))
         self.modules = hello.get("modules", [])
         self.threads = hello.get("threads")
+        self.namespaces = [str(n) for n in hello.get("namespaces", [])]
+        self.seccomp = bool(hello.get("seccomp"))
+        self.cgroups = _cgroups()
 
     def sandbox(self, job: dict) -> Sandbox:
+        group = None
+        if self.cgroups is not None:
+            try:
+                group = self.cgroups.create(job.get("memory_bytes"))
+            except OSError as exc:
+                raise SandboxUnavailable(f"the submission's control group could not be made "
+                                         f"({exc.strerror or exc})") from None
+            job = dict(job, cgroup=group.dirs, cgroup_pids=group.pids is not None)
+        try:
+            return self._start(job, group)
+        except BaseException:
+            if group is not None:
+                group.remove()
+            raise
+
+    def _start(self, job: dict, group) -> Sandbox:
         req_r, req_w = os.pipe()
         resp_r, resp_w = os.pipe()
         st_r, st_w = os.pipe()
@@ -84,9 +130,11 @@ class ForkServer:
                 os.close(fd)
             raise SandboxUnavailable(f"the grader's fork server refused a job: {answer}")
         return Sandbox(answer["pid"], Channel(None, req_w), Channel(resp_r, None),
-                       Channel(st_r, None))
+                       Channel(st_r, None), group)
 
     def close(self) -> None:
+        if self.cgroups is not None:
+            self.cgroups.close()
         try:
             self._sock.close()  # the fork server stops its sandboxes and exits
         except OSError:
@@ -111,8 +159,13 @@ class ForkServer:
 class Sandbox:
     """One running submission: ``requests`` to the worker, ``replies`` from it."""
 
-    def __init__(self, supervisor: int, requests: Channel, replies: Channel, status: Channel):
+    def __init__(self, supervisor: int, requests: Channel, replies: Channel, status: Channel,
+                 cgroup: SubmissionCgroup | None = None):
         self.supervisor = supervisor
+        self.cgroup = cgroup
+        self.strays_killed = 0
+        self._refused = 0
+        self._worker_pid: int | None = None   # as the grader sees it
         self.requests = requests
         self.replies = replies
         self._status = status
@@ -170,12 +223,34 @@ class Sandbox:
             if "exit" in message:
                 report = message
         self.exit = report or {"exit": None, "signal": None, "lost": True}
+        if self.cgroup is not None:   # whatever is left in the group (nothing, normally)
+            self.cgroup.remove()
         self.replies.close()
         self._status.close()
         if self._pidfd is not None:
             os.close(self._pidfd)
             self._pidfd = None
         return self.exit
+
+    def clear_strays(self) -> int:
+        """Between two steps of the worker (it is back in the grader's code): when a fork in
+        the submission hit the control group's process limit since the last look, kill every
+        process of the submission but the supervisor and the worker, so a fork bomb in one
+        cell costs that cell and not the checks after it. Returns how many were killed."""
+        group = self.cgroup
+        if group is None or self.exit is not None:
+            return 0
+        refused = group.forks_refused()
+        if refused == self._refused:
+            return 0
+        self._refused = refused
+        if self._worker_pid is None:
+            self._worker_pid = _outer_pid(group.procs(), self.supervisor, self.worker)
+        if self._worker_pid is None:
+            return 0
+        killed = group.kill_except({self.supervisor, self._worker_pid})
+        self.strays_killed += killed
+        return killed
 
     def exit_text(self) -> str:
         """How the worker ended, in words."""
@@ -199,7 +274,9 @@ def recv_until(sandbox: Sandbox, timeout: float):
     deadline = time.monotonic() + max(0.0, timeout)
     for _ in range(100_000):
         try:
-            return sandbox.replies.recv(max(0.0, deadline - time.monotonic()))
+            message = sandbox.replies.recv(max(0.0, deadline - time.monotonic()))
+            sandbox.clear_strays()
+            return message
         except ChannelTimeout:
             return "timeout"
         except ChannelClosed:

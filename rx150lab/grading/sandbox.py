@@ -16,8 +16,10 @@ status on its status pipe.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import signal
+import stat
 import sys
 import time
 
@@ -49,11 +51,30 @@ def _children(pid: int) -> list[int]:
     return found
 
 
+def _kill_namespace() -> int:
+    """As process 1 of the sandbox's PID namespace: kill(-1) reaches every other process in
+    it, and no process outside it (they have no pid here); reap until none is left."""
+    reaped = 0
+    for _ in range(10_000):
+        try:
+            os.kill(-1, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        try:
+            pid, _ = os.waitpid(-1, 0)
+        except ChildProcessError:
+            return reaped
+        reaped += pid > 0
+    return reaped
+
+
 def kill_descendants() -> int:
     """SIGKILL every child of this process until none is left (orphans reparent here, a
-    subreaper); returns how many were killed."""
-    killed = 0
+    subreaper, or the init of the sandbox's PID namespace); returns how many were killed."""
     me = os.getpid()
+    if me == 1:
+        return _kill_namespace()
+    killed = 0
     for _ in range(10_000):
         children = _children(me)
         for pid in children:
@@ -96,6 +117,13 @@ def supervise(job: dict, req_fd: int, resp_fd: int, status_fd: int) -> None:
     """The supervisor's life: fork the worker, wait, clean up, report; never returns."""
     from . import confine
 
+    entered = list(job.get("namespaces", []))
+    if os.getpid() == 1 and "mount" in entered:   # process 1 of the sandbox's PID namespace
+        from .namespaces import mount_private_proc
+
+        if mount_private_proc():
+            entered.append("proc")
+    job = dict(job, namespaces=entered)
     os.setsid()
     confine.set_subreaper()
     _keep_only_fds(req_fd, resp_fd, status_fd)
@@ -196,7 +224,7 @@ def python_paths() -> list[str]:
     return sorted(os.path.realpath(p) for p in paths)
 
 
-SYSTEM_READ_ONLY = ["/usr", "/lib", "/lib64", "/lib32", "/bin", "/sbin", "/etc", "/proc",
+SYSTEM_READ_ONLY = ["/usr", "/lib", "/lib64", "/lib32", "/bin", "/sbin", "/proc",
                     "/sys/devices/system/cpu"]
 SYSTEM_DEVICES = ["/dev/null", "/dev/zero", "/dev/full", "/dev/urandom", "/dev/random"]
 
@@ -213,16 +241,24 @@ def _confine(job: dict) -> int:
     confine.set_limits(
         memory_bytes=baseline + job["memory_bytes"] if job.get("memory_bytes") else None,
         cpu_s=job.get("cpu_s"), file_bytes=job.get("file_bytes", 256 * 2**20),
-        processes=job.get("processes"))
+        processes=_process_limit(job))
     confine.drop_privileges(job.get("uid"), job.get("gid"))
     abi = 0
     if job.get("landlock", True):
         protect = [os.path.realpath(p) for p in job.get("protect", [])]
-        read_only = [p for p in SYSTEM_READ_ONLY + python_paths() + list(job.get("read_only", []))
-                     if not any(_within(q, p) for q in protect)]
+        read_only = [p for p in SYSTEM_READ_ONLY + python_paths() + public_files("/etc")
+                     + list(job.get("read_only", [])) if not any(_within(q, p) for q in protect)]
         abi = confine.restrict_filesystem(
             read_only=read_only,
             read_write=[scratch], devices=SYSTEM_DEVICES + list(job.get("devices", [])))
+    if job.get("no_sockets", True):
+        from . import seccomp
+
+        try:
+            seccomp.forbid_sockets()
+            _CONFINED["seccomp"] = True
+        except OSError:
+            pass   # the grader said at start that this machine has no socket filter
     env = {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": scratch, "TMPDIR": scratch,
            "LANG": "C.UTF-8", "IPYTHONDIR": os.path.join(scratch, ".ipython"),
            "RX150LAB_GRADING": "1", "RX150LAB_VIEWER": "off", "RX150LAB_PORT": "sim",
@@ -237,6 +273,60 @@ def _confine(job: dict) -> int:
     sys.dont_write_bytecode = True
     _refuse_real_ports(set(job.get("devices", [])))
     return abi
+
+
+#: what this worker's confinement got beyond Landlock (reported in its "started" message)
+_CONFINED: dict = {"seccomp": False}
+
+
+def _process_limit(job: dict) -> int | None:
+    """``RLIMIT_NPROC``: none when the submission's control group counts its processes; 256
+    for a sandbox user of its own; for the grader's own user, 256 more than it has now (the
+    limit counts every process of the user)."""
+    if job.get("cgroup_pids"):
+        return None
+    if job.get("uid") is not None:
+        return job.get("processes") or 256
+    if os.geteuid() == 0:
+        return job.get("processes")   # uid 0 is exempt: the grader refuses this case
+    mine = 0
+    for entry in os.listdir("/proc"):
+        try:
+            mine += entry.isdigit() and os.stat(f"/proc/{entry}").st_uid == os.geteuid()
+        except OSError:
+            pass
+    return mine + 256
+
+
+@functools.cache
+def _public_tree(top: str) -> tuple[bool, tuple[str, ...]]:
+    try:
+        st = os.lstat(top)
+    except OSError:
+        return True, ()
+    if stat.S_ISLNK(st.st_mode):
+        return True, ()   # its target is granted (or not) on its own
+    if not stat.S_ISDIR(st.st_mode):
+        return bool(st.st_mode & stat.S_IROTH), (top,) if st.st_mode & stat.S_IROTH else ()
+    if st.st_mode & (stat.S_IROTH | stat.S_IXOTH) != (stat.S_IROTH | stat.S_IXOTH):
+        return False, ()
+    try:
+        entries = sorted(os.listdir(top))
+    except OSError:
+        return False, ()
+    whole, parts = True, []
+    for name in entries:
+        ok, found = _public_tree(os.path.join(top, name))
+        whole = whole and ok
+        parts.extend(found)
+    return (True, (top,)) if whole else (False, tuple(parts))
+
+
+def public_files(top: str) -> list[str]:
+    """The largest trees and files under ``top`` that every user of the machine may read
+    (Landlock grants those and nothing else of ``/etc``: not ``/etc/shadow``, not a private
+    key, not the sudoers, even for a sandbox that runs as uid 0). Computed once per process."""
+    return list(_public_tree(os.path.realpath(top))[1])
 
 
 def _within(path: str, tree: str) -> bool:
@@ -376,8 +466,10 @@ def _worker(job: dict, req_fd: int, resp_fd: int) -> None:
     output = [[], 0, 0]
     sys.stdout = sys.stderr = _Capped(output)
     alarm = _Alarm()
-    replies.send({"ev": "started", "landlock": abi, "pid": os.getpid()})
+    replies.send({"ev": "started", "landlock": abi, "pid": os.getpid(),
+                  "seccomp": _CONFINED["seccomp"], "namespaces": job.get("namespaces", [])})
     limit = run.get("cell_timeout")
+    me = os.getpid()
     for i, source in enumerate(run["cells"]):
         if i in run.get("skip", ()):
             continue
@@ -386,16 +478,25 @@ def _worker(job: dict, req_fd: int, resp_fd: int) -> None:
         try:
             alarm.arm(limit)
             result = shell.run_cell(source, store_history=False, silent=False)
+            _only_the_worker(me)
             alarm.arm(None)
             exc = result.error_before_exec or result.error_in_exec
             if exc is not None:
                 error = _describe(exc, limit, memory)
         except BaseException as exc:  # noqa: BLE001 - a timeout between IPython's own handlers
+            _only_the_worker(me)
             alarm.arm(None)
             error = _describe(exc, limit, memory)
         replies.send({"ev": "cell_done", "i": i, "error": error})
     replies.send({"ev": "ready", "output_dropped": output[2]})
     _serve(shell.user_ns, requests, replies, alarm, memory)
+
+
+def _only_the_worker(me: int) -> None:
+    """A process the student's code forked that comes back out of a cell or a call (a fork
+    bomb's copies, once ``fork`` fails) ends here: only the worker talks to the grader."""
+    if os.getpid() != me:
+        os._exit(0)
 
 
 def _shell():
@@ -422,6 +523,7 @@ def _serve(namespace: dict, requests: Channel, replies: Channel, alarm: _Alarm,
            memory: int | None) -> None:
     from rx150lab.check.plain import PlainDataError, from_plain, to_plain
 
+    me = os.getpid()
     while True:
         try:
             request = requests.recv()
@@ -443,7 +545,10 @@ def _serve(namespace: dict, requests: Channel, replies: Channel, alarm: _Alarm,
                 args = from_plain(request.get("args", []))
                 kwargs = from_plain(request.get("kwargs", {}))
                 alarm.arm(limit)
-                value = fn(*args, **kwargs)
+                try:
+                    value = fn(*args, **kwargs)
+                finally:
+                    _only_the_worker(me)
                 alarm.arm(None)
                 reply.update(ok=True, value=to_plain(value))
             except PlainDataError as exc:

@@ -87,7 +87,8 @@ def _kill_strays(supervisors: set[int]) -> None:
 
 def serve(sock: socket.socket) -> None:
     from . import confine
-    from .sandbox import supervise
+    from .namespaces import spawn
+    from .sandbox import kill_descendants, supervise
 
     supervisors: set[int] = set()
     confine.set_subreaper()
@@ -101,12 +102,17 @@ def serve(sock: socket.socket) -> None:
             data, fds, _, _ = socket.recv_fds(sock, 1 << 16, 3)
         except OSError:
             data, fds = b"", []
-        if not data:  # the grader is gone: stop every sandbox
+        if not data:  # the grader is gone: stop every sandbox, then whatever is left
             for pid in supervisors:
                 try:
                     os.kill(pid, signal.SIGTERM)
                 except ProcessLookupError:
                     pass
+            deadline = time.monotonic() + 5
+            while supervisors and time.monotonic() < deadline:
+                _reap(supervisors)
+                time.sleep(0.01)
+            kill_descendants()   # orphans reparent here (a subreaper): none outlives us
             return
         try:
             job = json.loads(data)
@@ -117,17 +123,19 @@ def serve(sock: socket.socket) -> None:
                 os.close(fd)
             sock.send(b'{"error": "malformed job"}')
             continue
-        pid = os.fork()
-        if pid == 0:
-            sock.close()
-            try:
-                supervise(job, *fds)
-            finally:
-                os._exit(71)
+        try:   # the supervisor starts in the submission's control group and namespaces
+            pid = spawn(lambda entered, job=job, fds=fds: supervise(
+                dict(job, namespaces=entered), *fds), job.get("cgroup") or [],
+                before=sock.close, isolate=job.get("isolate", True))
+        except OSError as exc:   # out of processes, or a control group refused: say so
+            pid = None
+            answer = {"error": f"could not start a sandbox: {exc.strerror or exc}"}
         for fd in fds:
             os.close(fd)
-        supervisors.add(pid)
-        sock.send(json.dumps({"pid": pid}).encode())
+        if pid is not None:
+            supervisors.add(pid)
+            answer = {"pid": pid}
+        sock.send(json.dumps(answer).encode())
 
 
 def main() -> None:
@@ -140,15 +148,20 @@ def main() -> None:
     os.environ["MPLBACKEND"] = "Agg"
     if not os.environ.get("MPLCONFIGDIR"):  # the grader passes its own (and removes it)
         os.environ["MPLCONFIGDIR"] = tempfile.mkdtemp(prefix="rx150lab-mpl-")
+    from . import namespaces, seccomp
+    from .sandbox import public_files
+
+    isolation = {"namespaces": namespaces.probe(), "seccomp": seccomp.probe()}
     t0 = time.perf_counter()
     try:
         loaded = preload()
+        public_files("/etc")   # once here, not in every sandbox
     except PreloadError as exc:  # one line the grader shows, not a traceback
         print(f"rx150lab.grading.zygote: {exc}", file=sys.stderr, flush=True)
         sys.exit(1)
     sock = socket.socket(fileno=3)
     sock.send(json.dumps({"ready": True, "preload_s": time.perf_counter() - t0,
-                          "modules": loaded, "landlock": confine.landlock_abi(),
+                          "modules": loaded, "landlock": confine.landlock_abi(), **isolation,
                           "threads": len(os.listdir("/proc/self/task"))}).encode())
     serve(sock)
 

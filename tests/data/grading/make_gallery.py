@@ -184,8 +184,9 @@ def parent(pid):
         return 0
     return int(stat[stat.rfind(")") + 2:].split()[1])
 # the supervisor, the fork server and the grader: this process's ancestors, and only them
+# (in a PID namespace of its own the supervisor is process 1, and the rest has no pid here)
 chain, pid = [], os.getppid()
-while pid > 1 and len(chain) < 3:
+while pid >= 1 and len(chain) < 3:
     chain.append(pid)
     pid = parent(pid)
 results = []
