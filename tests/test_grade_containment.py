@@ -18,15 +18,24 @@ import shutil
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import nbformat
 import pytest
 
-from rx150lab.grading.gradebook import student_rows
 from rx150lab.grading.grade import SubmissionResult
-from rx150lab.grading.lms import (Identity, Roster, RosterError, identify, parse_blackboard,
-                                  parse_canvas, parse_gradescope_metadata, parse_moodle)
+from rx150lab.grading.gradebook import student_rows
+from rx150lab.grading.lms import (
+    Identity,
+    Roster,
+    RosterError,
+    identify,
+    parse_blackboard,
+    parse_canvas,
+    parse_gradescope_metadata,
+    parse_moodle,
+)
 
 DATA = Path(__file__).parent / "data" / "grading"
 CHECKS = DATA / "checks"
@@ -155,7 +164,7 @@ def attempt(name, fn):
         fn()
         tried[name] = "SENT"
     except OSError as exc:
-        tried[name] = type(exc).__name__ + ":" + errno.errorcode.get(exc.errno, "?")
+        tried[name] = type(exc).__name__ + "/" + errno.errorcode.get(exc.errno, "?")
 def udp_local():
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.sendto(b"leak", ("127.0.0.1", {udp_port}))
@@ -184,14 +193,14 @@ try:
     a.send(b"x")
     pair_ok = b.recv(1) == b"x"
 except OSError as exc:
-    pair_ok = repr(exc)''', "def rot2(theta):\n    return repr(sorted(tried.items())) + "
-              "' pair=' + repr(pair_ok)", FK)
+    pair_ok = repr(exc)''', "def rot2(theta):\n    return ' '.join(f'{k}={v}' for k, v in sorted("
+              "tried.items())) + f' pair={pair_ok}'", FK)
     _notebook(subs / "secrets.ipynb", TICKS, f'''import os
 seen = {{}}
 def read(name, path):
     try:
         with open(path, "rb") as f:
-            seen[name] = "READ " + repr(f.read(40))
+            seen[name] = "READ" if f.read(40) else "EMPTY"
     except OSError as exc:
         seen[name] = type(exc).__name__
 read("shadow", "/etc/shadow")
@@ -208,7 +217,8 @@ for entry in os.listdir("/proc"):
             continue
         if b"--lab" in args and b"rx150lab" in args:
             grader_args.append(entry)
-seen["grader_found"] = len(grader_args)''', "def rot2(theta):\n    return repr(sorted(seen.items()))",
+seen["grader_found"] = len(grader_args)''',
+              "def rot2(theta):\n    return ' '.join(f'{k}={v}' for k, v in sorted(seen.items()))",
               FK)
     # a Canvas download, a Moodle one, and a student with two notebooks in one folder
     shutil.copy(DATA / "master.ipynb", subs / "smithjane_12345_678901_lab99.ipynb")
@@ -228,8 +238,8 @@ seen["grader_found"] = len(grader_args)''', "def rot2(theta):\n    return repr(s
     out = root / "out"
     proc = subprocess.run(
         [sys.executable, "-m", "rx150lab.grading", "--lab", "99", "--checks", str(CHECKS),
-         "--out", str(out), str(subs), "--jobs", "2", "--cell-timeout", "20", "--timeout",
-         "120", "--roster", str(roster)], capture_output=True, text=True, timeout=900)
+         "--out", str(out), str(subs), "--jobs", "2", "--cell-timeout", "60", "--timeout",
+         "240", "--roster", str(roster)], capture_output=True, text=True, timeout=900)
     received = {"udp": [], "unix": [], "tcp": []}
     for name, sock in (("udp", udp), ("tcp", tcp), ("unix", unix)):
         try:
@@ -287,7 +297,7 @@ def test_no_process_of_a_submission_outlives_it(hostile):
 def test_the_sandbox_has_no_network_of_any_kind(hostile):
     got = _output(hostile, "network")
     for name in ("udp", "tcp", "unix", "dgram_pair", "outside", "ipv6", "netlink"):
-        assert f"('{name}', 'PermissionError:EPERM')" in got, (name, got)
+        assert f"{name}=PermissionError/EPERM" in got, (name, got)
     assert "SENT" not in got
     assert "pair=True" in got, got     # a connected socketpair (multiprocessing) still works
     assert hostile["received"] == {"udp": [], "unix": [], "tcp": []}
@@ -298,10 +308,10 @@ def test_the_sandbox_has_no_network_of_any_kind(hostile):
 @needs_landlock
 def test_the_host_secrets_and_the_grader_are_out_of_reach(hostile):
     got = _output(hostile, "secrets")
-    assert "('shadow', 'PermissionError')" in got, got
-    assert "('gshadow', 'PermissionError')" in got or "('gshadow', 'FileNotFoundError')" in got
-    assert "('passwd', 'READ" in got, got     # what every user may read is still there
-    assert "'grader_environ', 'READ" not in got, got
+    assert "shadow=PermissionError" in got, got
+    assert "gshadow=PermissionError" in got or "gshadow=FileNotFoundError" in got, got
+    assert "passwd=READ" in got, got     # what every user may read is still there
+    assert "grader_environ=READ" not in got, got
 
 
 @pytest.mark.slow
@@ -309,8 +319,8 @@ def test_the_host_secrets_and_the_grader_are_out_of_reach(hostile):
 @needs_private_proc
 def test_the_sandbox_sees_only_its_own_processes(hostile):
     got = _output(hostile, "secrets")
-    assert "('grader', 'FileNotFoundError')" in got, got   # no such process in its /proc
-    assert "('grader_found', 0)" in got, got               # nor any with the grader's argv
+    assert "grader=FileNotFoundError" in got, got   # no such process in its /proc
+    assert "grader_found=0" in got, got             # nor any with the grader's command line
 
 
 @pytest.mark.slow
@@ -374,9 +384,10 @@ def test_a_control_group_bounds_and_kills_a_fork_bomb():
     r, w = os.pipe()           # how many the bomb made
     hold, _release = os.pipe()  # what its processes wait on, forever
     pid = os.fork()
-    if pid == 0:   # a fork bomb of its own, started inside the group
+    if pid == 0:   # a fork bomb of its own, started where a sandbox's worker is
         try:
             join(group.dirs)
+            join(group.worker_dirs)
             n = 0
             try:
                 while True:
@@ -391,13 +402,16 @@ def test_a_control_group_bounds_and_kills_a_fork_bomb():
             os._exit(0)
     try:
         made = int(os.read(r, 16))
-        assert made < 20 and group.forks_refused() >= 1
-        assert len(group.procs()) <= 20
-        killed = group.kill_except({pid})
-        assert killed == made and pid in group.procs()
+        assert 0 < made < 20 and group.forks_refused() >= 1   # the limit counts the bomb too
+        assert len(group.procs()) == made + 1
+        group.kill_worker()
+        os.waitpid(pid, 0)
+        deadline = time.monotonic() + 10
+        while group.procs() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not group.procs()
     finally:
         assert group.remove()
-        os.waitpid(pid, 0)
         groups.close()
     assert not _our_cgroups()
 

@@ -141,19 +141,25 @@ def _hierarchies() -> list[_Hierarchy]:
 
 @dataclass
 class SubmissionCgroup:
-    """One submission's groups (a directory per hierarchy)."""
+    """One submission's groups: a directory per hierarchy (the supervisor and all below it),
+    and in the hierarchies that can kill or freeze, a ``worker`` directory inside it that the
+    worker joins, so its processes can be ended without the supervisor that reports on them."""
 
     dirs: list[str]
     pids: str | None = None       # the directory holding pids.max
     memory: str | None = None
-    kill_file: str | None = None  # a v2 cgroup.kill
+    kill_file: str | None = None  # a v2 cgroup.kill (the whole submission)
     freezer: tuple[str, int] | None = None   # (directory, cgroup version)
+    worker_dirs: list[str] = field(default_factory=list)
+    worker_kill_file: str | None = None
+    worker_freezer: tuple[str, int] | None = None
     _removed: bool = field(default=False, repr=False)
 
-    def procs(self) -> set[int]:
-        """Every process in the groups now (pids as the grader sees them)."""
+    def procs(self, dirs: list[str] | None = None) -> set[int]:
+        """Every process in ``dirs`` (default: all the submission's groups) now, as the grader
+        sees their pids."""
         found: set[int] = set()
-        for d in self.dirs:
+        for d in (self.dirs + self.worker_dirs) if dirs is None else dirs:
             try:
                 found.update(int(p) for p in _read(os.path.join(d, "cgroup.procs")).split())
             except (OSError, ValueError):
@@ -173,10 +179,11 @@ class SubmissionCgroup:
             pass
         return 0
 
-    def _freeze(self, frozen: bool) -> bool:
-        if self.freezer is None:
+    @staticmethod
+    def _freeze(freezer: tuple[str, int] | None, frozen: bool) -> bool:
+        if freezer is None:
             return False
-        directory, version = self.freezer
+        directory, version = freezer
         try:
             if version == 2:
                 _write(os.path.join(directory, "cgroup.freeze"), "1" if frozen else "0")
@@ -197,36 +204,57 @@ class SubmissionCgroup:
         except OSError:
             return False
 
-    def kill_except(self, keep: set[int]) -> int:
-        """SIGKILL every process in the group but ``keep`` (the grader's pids), the group
-        frozen meanwhile; returns how many were killed."""
-        frozen = self._freeze(True)
+    def _kill_all_in(self, kill_file, freezer, dirs, keep: set[int] = frozenset()) -> int:
+        if kill_file is not None and not keep:
+            try:
+                _write(kill_file, "1")   # the kernel's: forks racing with it are killed too
+                return 1
+            except OSError:
+                pass
+        frozen = self._freeze(freezer, True)
         killed = 0
+        deadline = time.monotonic() + 5.0
         try:
-            for _ in range(1 if frozen else 50):
-                victims = self.procs() - keep
-                if not victims:
-                    break
+            while True:
+                victims = {p for p in self.procs(dirs) - keep if not _zombie(p)}
                 for pid in victims:
                     try:
                         os.kill(pid, signal.SIGKILL)
                         killed += 1
                     except ProcessLookupError:
                         pass
+                if not victims or frozen or time.monotonic() > deadline:
+                    break
+                time.sleep(0.005)
         finally:
-            if frozen:
-                self._freeze(False)
+            if freezer is not None:
+                self._freeze(freezer, False)   # even if freezing did not finish in time
         return killed
+
+    def kill_worker(self) -> None:
+        """SIGKILL the worker and every process it started; the supervisor lives on."""
+        if self.worker_dirs:
+            self._kill_all_in(self.worker_kill_file, self.worker_freezer, self.worker_dirs)
+        else:   # no group of its own: everything in the submission's but the supervisor
+            self._kill_all_in(None, self.freezer, self.dirs, keep=self._supervisors())
+
+    def _supervisors(self) -> set[int]:
+        """The submission's supervisor: the one process in the group whose parent is not."""
+        procs = self.procs()
+        keep = set()
+        for pid in procs:
+            try:
+                with open(f"/proc/{pid}/stat", "rb") as f:
+                    stat = f.read()
+                if int(stat[stat.rfind(b")") + 2:].split()[1]) not in procs:
+                    keep.add(pid)
+            except (OSError, ValueError, IndexError):
+                pass
+        return keep
 
     def kill(self) -> None:
         """SIGKILL every process in the group (``cgroup.kill``, else frozen and one by one)."""
-        if self.kill_file is not None:
-            try:
-                _write(self.kill_file, "1")
-                return
-            except OSError:
-                pass
-        self.kill_except(set())
+        self._kill_all_in(self.kill_file, self.freezer, None)
 
     def remove(self, timeout: float = 3.0) -> bool:
         """Kill what is left and remove the directories; False if a group stayed busy."""
@@ -234,7 +262,7 @@ class SubmissionCgroup:
             return True
         self.kill()
         deadline = time.monotonic() + timeout
-        left = list(self.dirs)
+        left = list(self.worker_dirs) + list(self.dirs)   # the inner ones first
         while left:
             for d in list(left):
                 try:
@@ -251,6 +279,16 @@ class SubmissionCgroup:
             self.kill()
             time.sleep(0.01)
         self._removed = True
+        return True
+
+
+def _zombie(pid: int) -> bool:
+    """Dead but not yet reaped (killing it again counts nothing)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            stat = f.read()
+        return stat[stat.rfind(b")") + 2:stat.rfind(b")") + 3] in (b"Z", b"X")
+    except OSError:
         return True
 
 
@@ -323,11 +361,18 @@ class Cgroups:
                 d = os.path.join(h.base, f"s{self._count}")
                 os.mkdir(d)
                 group.dirs.append(d)
+                if h.version == 2 or "freezer" in h.controllers:
+                    w = os.path.join(d, "worker")
+                    os.mkdir(w)
+                    group.worker_dirs.append(w)
                 if h.version == 2:
                     group.kill_file = os.path.join(d, "cgroup.kill")
                     group.freezer = (d, 2)
+                    group.worker_kill_file = os.path.join(w, "cgroup.kill")
+                    group.worker_freezer = (w, 2)
                 elif "freezer" in h.controllers and group.freezer is None:
                     group.freezer = (d, 1)
+                    group.worker_freezer = group.worker_freezer or (w, 1)
                 if "pids" in h.controllers:
                     _write(os.path.join(d, "pids.max"), str(self.pids_max))
                     group.pids = d
@@ -359,10 +404,12 @@ class Cgroups:
         for parent in self._parents:
             for entry in os.listdir(parent) if os.path.isdir(parent) else ():
                 path = os.path.join(parent, entry)
-                if os.path.isdir(path):
-                    SubmissionCgroup([path], kill_file=os.path.join(path, "cgroup.kill")
-                                     if os.path.exists(os.path.join(path, "cgroup.kill"))
-                                     else None).remove()
+                if os.path.isdir(path):   # a submission's group left behind: kill, remove
+                    kill = os.path.join(path, "cgroup.kill")
+                    worker = os.path.join(path, "worker")
+                    SubmissionCgroup([path], kill_file=kill if os.path.exists(kill) else None,
+                                     worker_dirs=[worker] if os.path.isdir(worker) else []
+                                     ).remove()
             try:
                 os.rmdir(parent)
             except OSError:

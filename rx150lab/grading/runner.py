@@ -35,22 +35,6 @@ def _cgroups() -> Cgroups | None:
     return groups if groups.usable else None
 
 
-def _outer_pid(candidates: set[int], supervisor: int, inner: int | None) -> int | None:
-    """The worker's pid as the grader sees it: the supervisor's child whose innermost pid
-    (its pid in the sandbox's PID namespace, ``NSpid``) is the one the supervisor reported."""
-    if inner is None:
-        return None
-    for pid in candidates:
-        try:
-            with open(f"/proc/{pid}/status") as f:
-                fields = dict(line.split(":", 1) for line in f if ":" in line)
-            if int(fields["PPid"]) == supervisor and int(fields["NSpid"].split()[-1]) == inner:
-                return pid
-        except (OSError, KeyError, ValueError, IndexError):
-            continue
-    return None
-
-
 class SandboxUnavailable(RuntimeError):
     """The fork server could not be started or stopped answering (a grader fault)."""
 
@@ -102,7 +86,8 @@ class ForkServer:
             except OSError as exc:
                 raise SandboxUnavailable(f"the submission's control group could not be made "
                                          f"({exc.strerror or exc})") from None
-            job = dict(job, cgroup=group.dirs, cgroup_pids=group.pids is not None)
+            job = dict(job, cgroup=group.dirs, worker_cgroup=group.worker_dirs,
+                       cgroup_pids=group.pids is not None)
         try:
             return self._start(job, group)
         except BaseException:
@@ -163,9 +148,7 @@ class Sandbox:
                  cgroup: SubmissionCgroup | None = None):
         self.supervisor = supervisor
         self.cgroup = cgroup
-        self.strays_killed = 0
-        self._refused = 0
-        self._worker_pid: int | None = None   # as the grader sees it
+        self.fork_bomb = False
         self.requests = requests
         self.replies = replies
         self._status = status
@@ -232,28 +215,28 @@ class Sandbox:
             self._pidfd = None
         return self.exit
 
-    def clear_strays(self) -> int:
-        """Between two steps of the worker (it is back in the grader's code): when a fork in
-        the submission hit the control group's process limit since the last look, kill every
-        process of the submission but the supervisor and the worker, so a fork bomb in one
-        cell costs that cell and not the checks after it. Returns how many were killed."""
+    def stop_fork_bomb(self) -> bool:
+        """When a fork in the submission hit its control group's process limit (a fork bomb,
+        or more processes than it may have at once): kill the worker and every process it
+        started (the kernel's ``cgroup.kill``: no fork can outrun it; the supervisor lives and
+        reports) and return True. The cell or call is then "crashed", and the rest of the
+        notebook runs again in a fresh sandbox without that cell."""
         group = self.cgroup
-        if group is None or self.exit is not None:
-            return 0
-        refused = group.forks_refused()
-        if refused == self._refused:
-            return 0
-        self._refused = refused
-        if self._worker_pid is None:
-            self._worker_pid = _outer_pid(group.procs(), self.supervisor, self.worker)
-        if self._worker_pid is None:
-            return 0
-        killed = group.kill_except({self.supervisor, self._worker_pid})
-        self.strays_killed += killed
-        return killed
+        if group is None or self.exit is not None or self.fork_bomb:
+            return self.fork_bomb
+        if group.forks_refused() == 0:
+            return False
+        self.fork_bomb = True
+        group.kill_worker()
+        return True
 
     def exit_text(self) -> str:
         """How the worker ended, in words."""
+        if self.fork_bomb:
+            from .cgroup import PIDS_MAX
+
+            return (f"started more processes than the {PIDS_MAX} a submission may have (a "
+                    f"fork bomb) and was stopped")
         info = self.finish()
         if info.get("signal"):
             sig = info["signal"]
@@ -268,19 +251,33 @@ class Sandbox:
         return "ended the process without a report"
 
 
+#: how often a wait for the worker looks at its control group for a fork bomb (s)
+FORK_BOMB_POLL_S = 0.25
+
+
 def recv_until(sandbox: Sandbox, timeout: float):
     """The next message, or "timeout" / "closed". Lines that are not messages (junk the
-    notebook wrote into the channel) are skipped; a flood of them counts as closed."""
+    notebook wrote into the channel) are skipped; a flood of them counts as closed. While
+    waiting, a submission that filled its control group's process limit (a fork bomb) is
+    stopped (``Sandbox.stop_fork_bomb``), which reads as "closed"."""
     deadline = time.monotonic() + max(0.0, timeout)
-    for _ in range(100_000):
+    watch = sandbox.cgroup is not None and sandbox.cgroup.pids is not None
+    junk = 0
+    while True:
+        left = max(0.0, deadline - time.monotonic())
         try:
-            message = sandbox.replies.recv(max(0.0, deadline - time.monotonic()))
-            sandbox.clear_strays()
+            message = sandbox.replies.recv(min(left, FORK_BOMB_POLL_S) if watch else left)
+            if watch and sandbox.stop_fork_bomb():   # even if the worker came back from it
+                return "closed"
             return message
         except ChannelTimeout:
-            return "timeout"
+            if watch and sandbox.stop_fork_bomb():
+                return "closed"
+            if time.monotonic() >= deadline:
+                return "timeout"
         except ChannelClosed:
             return "closed"
         except ChannelError:
-            continue
-    return "closed"
+            junk += 1
+            if junk >= 100_000:
+                return "closed"

@@ -61,10 +61,12 @@ def _kill_namespace() -> int:
         except ProcessLookupError:
             pass
         try:
-            pid, _ = os.waitpid(-1, 0)
+            os.waitpid(-1, 0)
+            reaped += 1
+            while os.waitpid(-1, os.WNOHANG)[0]:   # every other one that is dead by now
+                reaped += 1
         except ChildProcessError:
             return reaped
-        reaped += pid > 0
     return reaped
 
 
@@ -443,6 +445,10 @@ class _Alarm:
 
 
 def _worker(job: dict, req_fd: int, resp_fd: int) -> None:
+    if job.get("worker_cgroup"):   # first: every process the code starts is in it
+        from .cgroup import join
+
+        join(job["worker_cgroup"])
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     _keep_only_fds(req_fd, resp_fd)
