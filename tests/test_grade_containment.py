@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import shutil
 import socket
 import subprocess
@@ -523,3 +524,133 @@ def test_duplicates_keep_the_latest_when_known_else_the_best():
     failed = student_rows([_result("x1", 0, "error"), _result("x2", 0)],
                           {"x1": Identity("S"), "x2": Identity("S")})
     assert failed[0].kept.name == "x2"   # the grader's failure never hides a graded one
+
+
+# --- Gradescope: setup.sh on Ubuntu 22.04's and 24.04's Python layouts ------------------------
+
+
+@pytest.fixture(scope="module")
+def autograder_zip(tmp_path_factory):
+    zpath = tmp_path_factory.mktemp("zip") / "lab99.zip"
+    made = subprocess.run([sys.executable, "-m", "rx150lab.grading", "--lab", "99", "--checks",
+                           str(CHECKS), "--gradescope-zip", str(zpath)],
+                          capture_output=True, text=True, timeout=600)
+    assert made.returncode == 0, made.stderr
+    return zpath
+
+
+def _fake_image(root: Path, managed: bool) -> tuple[Path, dict]:
+    """A python3 like an Ubuntu image's: no venv until python3-venv is installed (a fake
+    apt-get on PATH installs it), and on 24.04 "externally managed" (PEP 668's marker in its
+    standard library, a copy of this interpreter's layout)."""
+    import sysconfig
+
+    real = getattr(sys, "_base_executable", sys.executable)
+    stdlib = Path(sysconfig.get_path("stdlib", vars={"installed_base": sys.base_prefix,
+                                                     "base": sys.base_prefix}))
+    fake = root / "bin"
+    fake.mkdir(parents=True)
+    home = ""
+    if managed:
+        layout = root / "usr"
+        lib = layout / "lib" / stdlib.name
+        lib.mkdir(parents=True)
+        for entry in stdlib.iterdir():
+            (lib / entry.name).symlink_to(entry)
+        (lib / "EXTERNALLY-MANAGED").write_text(
+            "[externally-managed]\nError=To install Python packages system-wide, try apt "
+            "install python3-xyz.\n")
+        home = f'PYTHONHOME="{layout}" '
+    flag = root / "python3-venv-installed"
+    (fake / "python3").write_text(f'''#!/bin/sh
+if [ "$1" = "-m" ] && [ "$2" = "venv" ] && [ ! -e "{flag}" ]; then
+  echo "The virtual environment was not created successfully because ensurepip is not" >&2
+  echo "available. On Debian/Ubuntu systems, you need to install the python3-venv package" >&2
+  exit 1
+fi
+{home}exec "{real}" "$@"
+''')
+    (fake / "apt-get").write_text(f'''#!/bin/sh
+echo "apt-get $*" >> "{root}/commands.log"
+case "$*" in *"install"*python3-venv*) touch "{flag}";; esac
+''')
+    (fake / "useradd").write_text(f'#!/bin/sh\necho "useradd $*" >> "{root}/commands.log"\n')
+    (fake / "id").write_text("#!/bin/sh\nexit 1\n")   # no user "student" yet
+    for f in fake.iterdir():
+        f.chmod(0o755)
+    env = dict(os.environ, PATH=f"{fake}:{os.environ['PATH']}",
+               RX150LAB_BASE_PYTHON=str(fake / "python3"))
+    env.pop("VIRTUAL_ENV", None)
+    return fake / "python3", env
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not LINUX, reason="Gradescope's images are Linux")
+@pytest.mark.parametrize("image", ["ubuntu-22.04", "ubuntu-24.04"])
+def test_gradescope_setup_installs_into_a_venv_and_grades(tmp_path, autograder_zip, image):
+    import zipfile
+
+    if sys.prefix == sys.base_prefix:
+        pytest.skip("the tests' Python is not a virtual environment (its packages are the "
+                    "offline stand-in for PyPI here)")
+    root = tmp_path / "autograder"
+    with zipfile.ZipFile(autograder_zip) as z:
+        z.extractall(root / "source")
+        wheel = next(n for n in z.namelist() if n.endswith(".whl"))
+    for script in ("setup.sh", "run_autograder"):
+        (root / "source" / script).chmod(0o755)
+    base, env = _fake_image(tmp_path / "image", managed=image == "ubuntu-24.04")
+    refused = subprocess.run([str(base), "-m", "pip", "install", "--dry-run", "--no-deps",
+                              "--no-index", str(root / "source" / wheel)],
+                             capture_output=True, text=True, env=env, timeout=120)
+    if image == "ubuntu-24.04":   # the layout is right: pip refuses the system interpreter
+        assert refused.returncode != 0 and "externally-managed" in refused.stderr, refused
+    # the dependencies (numpy, IPython, ...): this test environment's, offline, on PYTHONPATH
+    # without rx150lab itself (Gradescope's image gets them from PyPI)
+    deps = tmp_path / "deps"
+    deps.mkdir()
+    site_dir = Path(next(p for p in sys.path if p.endswith("site-packages")))
+    for entry in site_dir.iterdir():
+        if not entry.name.startswith(("rx150lab", "__editable__")) and entry.suffix != ".pth":
+            (deps / entry.name).symlink_to(entry)
+    venv = tmp_path / "opt" / "rx150lab-venv"
+    env.update(RX150LAB_VENV=str(venv), RX150LAB_PIP_OPTIONS="--no-deps --no-index",
+               PYTHONPATH=str(deps))
+    setup = subprocess.run(["bash", str(root / "source" / "setup.sh")], env=env,
+                           capture_output=True, text=True, timeout=600)
+    assert setup.returncode == 0, setup.stderr[-3000:]
+    log = (tmp_path / "image" / "commands.log").read_text()
+    assert "apt-get install -y -q python3-venv" in log
+    assert "useradd --create-home --shell /usr/sbin/nologin student" in log
+    site = next(venv.glob("lib/python3*/site-packages"))
+    assert (site / "rx150lab" / "grading" / "engine.py").exists()
+    assert not (site / "grading").exists()   # the hidden checks are not in the wheel
+    assert oct((root / "source" / "grading" / "lab99").stat().st_mode & 0o077) == "0o0"
+    # then run_autograder grades with the venv's interpreter, as on Gradescope
+    (root / "submission").mkdir()
+    shutil.copy(DATA / "master.ipynb", root / "submission" / "lab99.ipynb")
+    run = dict(os.environ, RX150LAB_AUTOGRADER_ROOT=str(root), RX150LAB_VENV=str(venv),
+               PYTHONPATH=str(deps))
+    run.pop("RX150LAB_PYTHON", None)
+    run.pop("VIRTUAL_ENV", None)
+    graded = subprocess.run(["bash", str(root / "source" / "run_autograder")], env=run,
+                            capture_output=True, text=True, timeout=600)
+    results = json.loads((root / "results" / "results.json").read_text())
+    assert results["score"] == 10.0, (graded.stdout[-2000:], graded.stderr[-2000:])
+    assert f"rx150lab {_version()}: grading lab99.ipynb" in graded.stdout
+
+
+def _version() -> str:
+    from rx150lab import __version__
+
+    return __version__
+
+
+def test_setup_sh_never_runs_pip_on_the_system_python():
+    from rx150lab.grading.gradescope import SETUP_SH, VENV
+
+    text = SETUP_SH.format(install="./rx150lab.whl", user="student", venv=VENV)
+    pip_lines = [ln for ln in text.splitlines()
+                 if re.search(r"\bpip\b", ln) and not ln.lstrip().startswith("#")]
+    assert pip_lines and all(ln.startswith('"$VENV/bin/python" -m pip') for ln in pip_lines)
+    assert "--break-system-packages" not in text and "sudo" not in text

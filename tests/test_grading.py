@@ -386,9 +386,11 @@ def test_gradescope_autograder_on_a_local_copy_of_its_layout(tmp_path):
         z.extractall(tmp_path / "autograder" / "source")
     assert {"setup.sh", "run_autograder", "grading/lab99/checks.py"} <= names
     assert mode & 0o111
-    assert f"pip install --no-cache-dir ./{wheel}" in setup
-    commands = [ln for ln in setup.splitlines() if ln.strip() and not ln.startswith("#")]
-    assert not any(word in ln for ln in commands for word in ("apt", "conda", "curl", "wget"))
+    assert f"-m pip install --no-cache-dir ${{RX150LAB_PIP_OPTIONS:-}} ./{wheel}" in setup
+    commands = [ln for ln in setup.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    assert not any(word in ln for ln in commands for word in ("conda", "curl", "wget"))
+    assert [ln.strip() for ln in commands if "apt" in ln] == [   # only Ubuntu's venv module
+        "apt-get update -q", "apt-get install -y -q python3-venv"]
     installed = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q",
                                 "--target", str(tmp_path / "site"),
                                 str(tmp_path / "autograder" / "source" / wheel)],

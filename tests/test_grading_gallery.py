@@ -135,7 +135,7 @@ def test_planted_results_do_not_reach_the_output_folder(graded):
     assert _results(graded, "master")["score"] == 10.0
     assert not Path("/autograder/results/results.json").exists()
     text = (out / "grades.csv").read_text()
-    assert text.startswith("submission,score,max_score,status,message\n")
+    assert text.startswith("submission,score,max_score,status,message,")   # then student...
     assert "everything" not in text
 
 

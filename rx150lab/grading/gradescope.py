@@ -2,17 +2,22 @@
 
 The zip holds:
 
-- ``setup.sh``: installs rx150lab with pip only (the wheel built into the zip from this source
-  tree, else ``rx150lab==<this version>`` from PyPI: the same version that wrote the zip), and
-  adds the unprivileged user ``student`` that runs submitted code;
-- ``run_autograder``: runs ``python3 -m rx150lab.grading.gradescope`` on
+- ``setup.sh``: makes a virtual environment ``/opt/rx150lab-venv`` (installing Ubuntu's
+  ``python3-venv`` first when the image's Python cannot make one) and installs rx150lab into it
+  with pip (the wheel built into the zip from this source tree, else ``rx150lab==<this
+  version>`` from PyPI: the same version that wrote the zip), never into the system's Python
+  (Ubuntu 24.04's refuses: PEP 668); then adds the unprivileged user ``student`` that runs
+  submitted code;
+- ``run_autograder``: runs ``/opt/rx150lab-venv/bin/python -m rx150lab.grading.gradescope`` on
   ``/autograder/submission`` with the same engine as ``rx150lab grade``, and **always** leaves
   ``/autograder/results/results.json``, even when Python or rx150lab cannot start;
 - ``grading/labNN/``: the lab's checks (hidden ones included), readable by root only;
 - ``rx150lab_autograder.json``: the lab, limits and version.
 
-``RX150LAB_AUTOGRADER_ROOT`` replaces ``/autograder`` (for testing the layout locally) and
-``RX150LAB_PYTHON`` the interpreter.
+For testing the layout locally: ``RX150LAB_AUTOGRADER_ROOT`` replaces ``/autograder``,
+``RX150LAB_VENV`` the virtual environment, ``RX150LAB_BASE_PYTHON`` the interpreter setup.sh
+makes it with, ``RX150LAB_PYTHON`` the one run_autograder grades with, and
+``RX150LAB_PIP_OPTIONS`` adds pip options (an offline wheelhouse).
 """
 
 from __future__ import annotations
@@ -31,18 +36,34 @@ from .. import __version__
 from .results import atomic_write
 from .suite import Suite, default_checks_dir
 
-__all__ = ["build_zip", "build_wheel", "run_autograder", "SANDBOX_USER"]
+__all__ = ["build_zip", "build_wheel", "run_autograder", "SANDBOX_USER", "VENV"]
 
 SANDBOX_USER = "student"
 CONFIG = "rx150lab_autograder.json"
 
+#: where setup.sh puts rx150lab and its dependencies on the autograder image
+VENV = "/opt/rx150lab-venv"
+
 SETUP_SH = """#!/usr/bin/env bash
-# Gradescope runs this once, as root, when it builds the autograder image. pip only: no apt,
-# no conda, no browser.
+# Gradescope runs this once, as root, when it builds the autograder image (Ubuntu 22.04 or
+# 24.04). rx150lab goes into a virtual environment of its own: Ubuntu 24.04's Python is
+# "externally managed" (PEP 668) and refuses pip installs into it, and on 22.04 they would mix
+# with the system's packages. pip never runs against the system's interpreter.
 set -euo pipefail
 cd "$(dirname "$0")"
-PY="${{RX150LAB_PYTHON:-python3}}"
-"$PY" -m pip install --no-cache-dir {install}
+BASE="${{RX150LAB_BASE_PYTHON:-python3}}"
+VENV="${{RX150LAB_VENV:-{venv}}}"
+if ! "$BASE" -m venv "$VENV"; then
+  # Ubuntu's python3 makes no venv (no ensurepip) without the python3-venv package
+  rm -rf "$VENV"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -q
+  apt-get install -y -q python3-venv
+  "$BASE" -m venv "$VENV"
+fi
+# RX150LAB_PIP_OPTIONS: e.g. --no-index --find-links DIR for an offline wheelhouse
+"$VENV/bin/python" -m pip install --no-cache-dir ${{RX150LAB_PIP_OPTIONS:-}} {install}
+"$VENV/bin/python" -c "import rx150lab.grading.gradescope"
 id -u {user} >/dev/null 2>&1 || useradd --create-home --shell /usr/sbin/nologin {user}
 chmod -R go= grading
 """
@@ -51,7 +72,8 @@ RUN_AUTOGRADER = """#!/usr/bin/env bash
 # Gradescope runs this as root for each submission. Student code runs as the user {user}
 # inside the grader's sandbox; results.json is written whatever happens.
 ROOT="${{RX150LAB_AUTOGRADER_ROOT:-/autograder}}"
-PY="${{RX150LAB_PYTHON:-python3}}"
+VENV="${{RX150LAB_VENV:-{venv}}}"
+PY="${{RX150LAB_PYTHON:-$VENV/bin/python}}"
 mkdir -p "$ROOT/results"
 rm -f "$ROOT/results/results.json"
 "$PY" -m rx150lab.grading.gradescope --root "$ROOT"
@@ -109,8 +131,10 @@ def build_zip(path: str | Path, suite: Suite, checks_dir: str | Path | None = No
                     info.compress_type = zipfile.ZIP_DEFLATED
                     z.writestr(info, text)
 
-                add("setup.sh", SETUP_SH.format(install=install, user=SANDBOX_USER), 0o755)
-                add("run_autograder", RUN_AUTOGRADER.format(user=SANDBOX_USER), 0o755)
+                add("setup.sh", SETUP_SH.format(install=install, user=SANDBOX_USER, venv=VENV),
+                    0o755)
+                add("run_autograder", RUN_AUTOGRADER.format(user=SANDBOX_USER, venv=VENV),
+                    0o755)
                 add(CONFIG, json.dumps(config, indent=1) + "\n")
                 if wheel:
                     z.write(wheel, wheel.name)

@@ -217,13 +217,19 @@ def python_paths() -> list[str]:
     """The directories this interpreter reads its code from (read-only in the sandbox)."""
     paths = {sys.prefix, sys.base_prefix, sys.exec_prefix, sys.base_exec_prefix,
              os.path.dirname(os.path.dirname(os.path.abspath(__file__)))}  # the rx150lab package
-    paths.update(p for p in sys.path if p and os.path.isdir(p))
+    search = [p for p in sys.path if p and os.path.isdir(p)]
+    paths.update(search)
+    for directory in search:   # a package linked in from elsewhere (Nix, a shared tree)
+        try:
+            paths.update(e.path for e in os.scandir(directory) if e.is_symlink())
+        except OSError:
+            pass
     for name in ("numpy", "scipy", "sympy", "matplotlib", "IPython", "dynamixel_sdk", "serial"):
         module = sys.modules.get(name)
         if module is not None and getattr(module, "__file__", None):
-            paths.add(os.path.dirname(os.path.dirname(module.__file__)))
+            paths.add(os.path.dirname(os.path.dirname(os.path.realpath(module.__file__))))
     paths.add(os.path.dirname(os.path.realpath(sys.executable)))
-    return sorted(os.path.realpath(p) for p in paths)
+    return sorted({os.path.realpath(p) for p in paths if os.path.exists(p)})
 
 
 SYSTEM_READ_ONLY = ["/usr", "/lib", "/lib64", "/lib32", "/bin", "/sbin", "/proc",
