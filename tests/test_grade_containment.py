@@ -440,6 +440,39 @@ def test_a_network_namespace_has_no_way_out():
     assert "net" in got.split()[0] and got.split()[1] == "OSError", got
 
 
+@pytest.mark.skipif(FEATURES.get("landlock", 0) < 9,
+                    reason="Landlock ABI 9 (pathname Unix socket connections) is not here")
+def test_landlock_alone_refuses_a_unix_socket_outside_the_sandbox(tmp_path):
+    from rx150lab.grading.confine import restrict_filesystem
+
+    server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    server.bind(str(tmp_path / "outside.sock"))
+    server.listen(1)
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        try:
+            restrict_filesystem(read_only=[], read_write=[str(scratch)], devices=[])
+            mine = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+            mine.bind(str(scratch / "mine.sock"))   # its own still works
+            mine.listen(1)
+            answers = []
+            for path in (tmp_path / "outside.sock", scratch / "mine.sock"):
+                try:
+                    socket.socket(socket.AF_UNIX, socket.SOCK_STREAM).connect(str(path))
+                    answers.append("connected")
+                except OSError as exc:
+                    answers.append(type(exc).__name__)
+            os.write(w, " ".join(answers).encode())
+        finally:
+            os._exit(0)
+    os.waitpid(pid, 0)
+    assert os.read(r, 100).decode() == "PermissionError connected"
+    server.close()
+
+
 # --- who is who: the LMS's names and the roster ------------------------------------------------
 
 

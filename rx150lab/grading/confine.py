@@ -43,7 +43,7 @@ _CREATE_RULESET_VERSION = 1
 _RULE_PATH_BENEATH = 1
 _EXECUTE, _WRITE_FILE, _READ_FILE, _READ_DIR = 1 << 0, 1 << 1, 1 << 2, 1 << 3
 _MAKE_AND_REMOVE = sum(1 << b for b in range(4, 13))  # remove/make dir, file, sock, fifo, ...
-_REFER, _TRUNCATE, _IOCTL_DEV = 1 << 13, 1 << 14, 1 << 15
+_REFER, _TRUNCATE, _IOCTL_DEV, _RESOLVE_UNIX = 1 << 13, 1 << 14, 1 << 15, 1 << 16
 _NET_BIND_TCP, _NET_CONNECT_TCP = 1 << 0, 1 << 1
 _SCOPE_ABSTRACT_UNIX_SOCKET, _SCOPE_SIGNAL = 1 << 0, 1 << 1
 
@@ -178,6 +178,8 @@ def _fs_rights(abi: int) -> tuple[int, int]:
     if abi >= 5:
         handled |= _IOCTL_DEV
         file_rights |= _IOCTL_DEV
+    if abi >= 9:   # connecting to a Unix socket by its path: only the sandbox's own
+        handled |= _RESOLVE_UNIX
     return handled, file_rights
 
 
@@ -188,7 +190,8 @@ def restrict_filesystem(read_only: list[str], read_write: list[str],
     ``read_only`` trees may be read and executed; ``read_write`` trees may also be written,
     created and removed; ``devices`` are single files (a pty, /dev/null) opened read-write with
     terminal ioctls. Everything else on the filesystem is refused, as are TCP connections and
-    binds (ABI 4+), signals to processes outside this domain (ABI 6+), and ptrace of them.
+    binds (ABI 4+), signals to processes outside this domain (ABI 6+), ptrace of them, and
+    connections to Unix sockets with a path outside the read-write trees (ABI 9+).
     """
     abi = landlock_abi()
     _prctl(_PR_SET_NO_NEW_PRIVS, 1)
