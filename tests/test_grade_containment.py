@@ -105,8 +105,10 @@ def _named(comm: str) -> list[int]:
 
 
 def _our_cgroups() -> list[str]:
+    """Control groups of graders that have ended (a running one's are its own business)."""
     base = Path("/sys/fs/cgroup")
-    return [str(p) for p in base.glob("**/rx150lab-*") if p.is_dir()] if base.is_dir() else []
+    found = [p for p in base.glob("**/rx150lab-*") if p.is_dir()] if base.is_dir() else []
+    return [str(p) for p in found if not Path(f"/proc/{p.name.split('-')[1]}").exists()]
 
 
 @pytest.fixture(scope="module")

@@ -292,6 +292,31 @@ def _zombie(pid: int) -> bool:
         return True
 
 
+def _remove_tree(top: str) -> None:
+    """Kill what is in ``top`` and below, then remove it, innermost first."""
+    for directory, subdirs, _ in sorted(os.walk(top), key=lambda w: -w[0].count(os.sep)):
+        del subdirs
+        kill = os.path.join(directory, "cgroup.kill")
+        SubmissionCgroup([directory], kill_file=kill if os.path.exists(kill) else None).remove(
+            timeout=1.0)
+
+
+def _sweep(base: str) -> None:
+    """Remove the groups of graders that ended without removing theirs (killed with SIGKILL:
+    the out-of-memory killer, a lane that stopped answering)."""
+    try:
+        entries = os.listdir(base)
+    except OSError:
+        return
+    for entry in entries:
+        name, _, pid = entry.partition("-")
+        if name != "rx150lab" or not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        if os.path.exists(f"/proc/{pid}"):
+            continue   # a grader still running (or a process that took its pid: left alone)
+        _remove_tree(os.path.join(base, entry))
+
+
 def join(dirs: list[str]) -> None:
     """Move this process into each of ``dirs`` (called by the sandbox's first process)."""
     me = str(os.getpid())
@@ -314,6 +339,7 @@ class Cgroups:
                            for h in self._hierarchies)
 
     def _make_parent(self, h: _Hierarchy) -> bool:
+        _sweep(h.base)
         parent = os.path.join(h.base, f"rx150lab-{os.getpid()}")
         try:
             os.makedirs(parent, exist_ok=True)

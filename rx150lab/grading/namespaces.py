@@ -69,15 +69,20 @@ def enter(wanted=NAMESPACES) -> list[str]:
         if not names:
             continue
         flags = sum(_FLAGS[n] for n in names)
-        try:
-            if root:
+        if root:
+            try:
                 _unshare(flags)
                 return list(names)
+            except OSError:
+                continue
+        try:
             _unshare(flags | CLONE_NEWUSER)
-            _map_own_ids(uid, gid)
-            return ["user", *names]
         except OSError:
             continue
+        # in the new user namespace now: without its ids mapped, no file could be made, so a
+        # failure here is not tried again with fewer namespaces
+        _map_own_ids(uid, gid)
+        return ["user", *names]
     return []
 
 
@@ -91,11 +96,13 @@ def mount_private_proc() -> bool:
                        ctypes.c_ulong(_MS_NOSUID | _MS_NODEV | _MS_NOEXEC), None) == 0
 
 
-def spawn(target, cgroup_dirs: list[str] = (), before=None, isolate: bool = True) -> int:
+def spawn(target, cgroup_dirs: list[str] = (), before=None, wanted=NAMESPACES) -> int:
     """Fork the launcher (see the module docstring); returns the supervisor's pid. ``target``
     is called in the supervisor with the namespaces entered and must not return; ``before``
     runs first in the launcher (to close the fork server's own descriptors). ``OSError`` when
-    the fork fails or the control groups could not be joined (nothing runs then)."""
+    the fork fails or the control groups could not be joined (nothing runs then). ``wanted``:
+    the namespaces to ask for (what ``probe`` found here; none: the supervisor runs in the fork
+    server's)."""
     from .cgroup import join
 
     r, w = os.pipe()
@@ -111,7 +118,7 @@ def spawn(target, cgroup_dirs: list[str] = (), before=None, isolate: bool = True
             except OSError as exc:
                 os.write(w, struct.pack("=ii", -1, exc.errno or 1))
                 os._exit(0)
-            entered = enter() if isolate else []
+            entered = enter(tuple(wanted)) if wanted else []
             supervisor = os.fork()
             if supervisor == 0:
                 os.close(w)

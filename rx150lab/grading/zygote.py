@@ -85,7 +85,9 @@ def _kill_strays(supervisors: set[int]) -> None:
                 pass
 
 
-def serve(sock: socket.socket) -> None:
+def serve(sock: socket.socket, wanted: tuple[str, ...] = ()) -> None:
+    """Fork a sandbox per job on ``sock``, in the namespaces ``wanted`` (what the probe found
+    at start), until the grader closes its end."""
     from . import confine
     from .namespaces import spawn
     from .sandbox import kill_descendants, supervise
@@ -126,7 +128,7 @@ def serve(sock: socket.socket) -> None:
         try:   # the supervisor starts in the submission's control group and namespaces
             pid = spawn(lambda entered, job=job, fds=fds: supervise(
                 dict(job, namespaces=entered), *fds), job.get("cgroup") or [],
-                before=sock.close, isolate=job.get("isolate", True))
+                before=sock.close, wanted=wanted if job.get("isolate", True) else ())
         except OSError as exc:   # out of processes, or a control group refused: say so
             pid = None
             answer = {"error": f"could not start a sandbox: {exc.strerror or exc}"}
@@ -163,7 +165,7 @@ def main() -> None:
     sock.send(json.dumps({"ready": True, "preload_s": time.perf_counter() - t0,
                           "modules": loaded, "landlock": confine.landlock_abi(), **isolation,
                           "threads": len(os.listdir("/proc/self/task"))}).encode())
-    serve(sock)
+    serve(sock, tuple(n for n in isolation["namespaces"] if n in namespaces.NAMESPACES))
 
 
 if __name__ == "__main__":
