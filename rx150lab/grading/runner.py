@@ -20,9 +20,19 @@ import tempfile
 import threading
 import time
 
+from .cgroup import Cgroups, SubmissionCgroup
 from .channel import Channel, ChannelClosed, ChannelError, ChannelTimeout
 
 __all__ = ["ForkServer", "Sandbox", "SandboxUnavailable"]
+
+
+def _cgroups() -> Cgroups | None:
+    """This grader's control groups, or None where it cannot make any (then the sandbox relies
+    on its PID namespace, its supervisor and ``RLIMIT_NPROC``)."""
+    if not sys.platform.startswith("linux"):
+        return None
+    groups = Cgroups()
+    return groups if groups.usable else None
 
 
 class SandboxUnavailable(RuntimeError):
@@ -34,6 +44,7 @@ class ForkServer:
 
     def __init__(self, start_timeout: float = 120.0):
         self._lock = threading.Lock()
+        self.cgroups: Cgroups | None = None
         self._mpl = tempfile.mkdtemp(prefix="rx150lab-mpl-")
         self._cwd = tempfile.mkdtemp(prefix="rx150lab-zygote-")
         parent, child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
@@ -63,8 +74,28 @@ class ForkServer:
         self.landlock = int(hello.get("landlock", 0))
         self.modules = hello.get("modules", [])
         self.threads = hello.get("threads")
+        self.namespaces = [str(n) for n in hello.get("namespaces", [])]
+        self.seccomp = bool(hello.get("seccomp"))
+        self.cgroups = _cgroups()
 
     def sandbox(self, job: dict) -> Sandbox:
+        group = None
+        if self.cgroups is not None:
+            try:
+                group = self.cgroups.create(job.get("memory_bytes"))
+            except OSError as exc:
+                raise SandboxUnavailable(f"the submission's control group could not be made "
+                                         f"({exc.strerror or exc})") from None
+            job = dict(job, cgroup=group.dirs, worker_cgroup=group.worker_dirs,
+                       cgroup_pids=group.pids is not None)
+        try:
+            return self._start(job, group)
+        except BaseException:
+            if group is not None:
+                group.remove()
+            raise
+
+    def _start(self, job: dict, group) -> Sandbox:
         req_r, req_w = os.pipe()
         resp_r, resp_w = os.pipe()
         st_r, st_w = os.pipe()
@@ -84,9 +115,11 @@ class ForkServer:
                 os.close(fd)
             raise SandboxUnavailable(f"the grader's fork server refused a job: {answer}")
         return Sandbox(answer["pid"], Channel(None, req_w), Channel(resp_r, None),
-                       Channel(st_r, None))
+                       Channel(st_r, None), group)
 
     def close(self) -> None:
+        if self.cgroups is not None:
+            self.cgroups.close()
         try:
             self._sock.close()  # the fork server stops its sandboxes and exits
         except OSError:
@@ -111,8 +144,11 @@ class ForkServer:
 class Sandbox:
     """One running submission: ``requests`` to the worker, ``replies`` from it."""
 
-    def __init__(self, supervisor: int, requests: Channel, replies: Channel, status: Channel):
+    def __init__(self, supervisor: int, requests: Channel, replies: Channel, status: Channel,
+                 cgroup: SubmissionCgroup | None = None):
         self.supervisor = supervisor
+        self.cgroup = cgroup
+        self.fork_bomb = False
         self.requests = requests
         self.replies = replies
         self._status = status
@@ -170,6 +206,8 @@ class Sandbox:
             if "exit" in message:
                 report = message
         self.exit = report or {"exit": None, "signal": None, "lost": True}
+        if self.cgroup is not None:   # whatever is left in the group (nothing, normally)
+            self.cgroup.remove()
         self.replies.close()
         self._status.close()
         if self._pidfd is not None:
@@ -177,8 +215,28 @@ class Sandbox:
             self._pidfd = None
         return self.exit
 
+    def stop_fork_bomb(self) -> bool:
+        """When a fork in the submission hit its control group's process limit (a fork bomb,
+        or more processes than it may have at once): kill the worker and every process it
+        started (the kernel's ``cgroup.kill``: no fork can outrun it; the supervisor lives and
+        reports) and return True. The cell or call is then "crashed", and the rest of the
+        notebook runs again in a fresh sandbox without that cell."""
+        group = self.cgroup
+        if group is None or self.exit is not None or self.fork_bomb:
+            return self.fork_bomb
+        if group.forks_refused() == 0:
+            return False
+        self.fork_bomb = True
+        group.kill_worker()
+        return True
+
     def exit_text(self) -> str:
         """How the worker ended, in words."""
+        if self.fork_bomb:
+            from .cgroup import PIDS_MAX
+
+            return (f"started more processes than the {PIDS_MAX} a submission may have (a "
+                    f"fork bomb) and was stopped")
         info = self.finish()
         if info.get("signal"):
             sig = info["signal"]
@@ -193,17 +251,33 @@ class Sandbox:
         return "ended the process without a report"
 
 
+#: how often a wait for the worker looks at its control group for a fork bomb (s)
+FORK_BOMB_POLL_S = 0.25
+
+
 def recv_until(sandbox: Sandbox, timeout: float):
     """The next message, or "timeout" / "closed". Lines that are not messages (junk the
-    notebook wrote into the channel) are skipped; a flood of them counts as closed."""
+    notebook wrote into the channel) are skipped; a flood of them counts as closed. While
+    waiting, a submission that filled its control group's process limit (a fork bomb) is
+    stopped (``Sandbox.stop_fork_bomb``), which reads as "closed"."""
     deadline = time.monotonic() + max(0.0, timeout)
-    for _ in range(100_000):
+    watch = sandbox.cgroup is not None and sandbox.cgroup.pids is not None
+    junk = 0
+    while True:
+        left = max(0.0, deadline - time.monotonic())
         try:
-            return sandbox.replies.recv(max(0.0, deadline - time.monotonic()))
+            message = sandbox.replies.recv(min(left, FORK_BOMB_POLL_S) if watch else left)
+            if watch and sandbox.stop_fork_bomb():   # even if the worker came back from it
+                return "closed"
+            return message
         except ChannelTimeout:
-            return "timeout"
+            if watch and sandbox.stop_fork_bomb():
+                return "closed"
+            if time.monotonic() >= deadline:
+                return "timeout"
         except ChannelClosed:
             return "closed"
         except ChannelError:
-            continue
-    return "closed"
+            junk += 1
+            if junk >= 100_000:
+                return "closed"
