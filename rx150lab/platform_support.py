@@ -28,7 +28,7 @@ import sys
 import time
 
 __all__ = ["system", "is_windows", "is_macos", "is_linux", "has_pty", "serial_port_help",
-           "example_port", "console_safe", "detached", "replace_file", "ASCII_FALLBACKS"]
+           "console_safe", "detached", "replace_file", "ASCII_FALLBACKS"]
 
 #: how long ``replace_file`` keeps trying on Windows before it gives up
 REPLACE_PATIENCE_S = 2.0
@@ -88,12 +88,6 @@ def has_pty() -> bool:
     except ImportError:
         return False
     return True
-
-
-def example_port() -> str:
-    """A typical U2D2 device name on this OS."""
-    return {"windows": "COM5", "macos": "/dev/cu.usbserial-FT4NQ7XD"}.get(system(),
-                                                                          "/dev/ttyUSB0")
 
 
 def serial_port_help(os_name: str | None = None) -> str:
