@@ -9,8 +9,9 @@ skipped there, saying why, instead of failing on a student's or a CI runner's ma
   and macOS, not on Windows (where ``os.kill(pid, 0)`` ends the process).
 - ``/proc``, ``/dev/pts``, TCGETS2 and ``sched_*`` exist on Linux only.
 
-A test is judged by its module (the grader's) or by what its code and its fixtures' code use,
-so a new test that opens a pty is skipped on Windows without anyone remembering to mark it.
+A test is judged by its module (the grader's) or by what its code, its fixtures' code and its
+parameters use (test_doctests' ``rx150lab.sim.pty``), so a new test that opens a pty is skipped
+on Windows without anyone remembering to mark it.
 """
 
 from __future__ import annotations
@@ -35,11 +36,12 @@ _LINUX = (re.compile(r"/proc\b|sched_\w+affinity|grade_batch|grade_submission|Fo
                      r"TCGETS2|tcgets2"),
           "uses what only Linux has (/proc, CPU affinity, /dev/pts, TCGETS2, or the grader's "
           "Linux sandbox)")
-_PTY = (re.compile(r"serve_pty|PtyServer|\"sim\"\]|'sim'\]"),
+_PTY = (re.compile(r"serve_pty|PtyServer|\"sim\"\]|'sim'\]|'rx150lab\.check\.tasks'"),
         "opens the simulator's pseudo-terminal at 1 Mbps through pyserial: Windows has no "
         "pseudo-terminals, and macOS's refuse that rate (IOSSIOSPEED); rx150lab sim --tcp "
         "serves both")
 _POSIX = (re.compile(r"openpty|termios|\bimport pty\b|os\.fork\b|SIGALRM|setitimer|killpg|"
+                     r"'rx150lab\.sim\.pty'|"
                      r"SIGKILL|os\.kill\([\w.]+, 0\)|\bchmod\(|\.st_mode\b|\bgeteuid|/bin/false|"
                      r"\"/usr/bin:/bin\""),
           "needs what POSIX has and Windows does not (pseudo-terminals, fork, SIGALRM, file "
@@ -75,6 +77,9 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         function = getattr(item, "function", None)
         sources = [_source(function)]
+        callspec = getattr(item, "callspec", None)   # e.g. test_doctests' module name
+        if callspec is not None:
+            sources.append(repr(callspec.params))
         info = getattr(item, "_fixtureinfo", None)
         for defs in (info.name2fixturedefs.values() if info else ()):
             sources += [_source(d.func) for d in defs]

@@ -35,7 +35,8 @@ import serial, serial.tools.list_ports   # pyserial's own per-OS backend, chosen
 sysconfig.get_paths(); sysconfig.get_config_vars()   # cached before sys.platform changes
 # standard-library modules that pick their OS half at import (as os and subprocess did)
 import asyncio, ctypes.util, mimetypes, multiprocessing.connection, multiprocessing.pool, \
-    multiprocessing.reduction, platform, selectors, shutil, socket, tempfile, uuid, webbrowser
+    multiprocessing.reduction, platform, selectors, shutil, socket, tempfile, urllib.request, \
+    uuid, webbrowser
 BLOCKED = {set(POSIX_ONLY)!r}
 
 class Blocker(importlib.abc.MetaPathFinder):
@@ -430,3 +431,32 @@ def test_sim_on_macos_serves_a_pty_and_says_python_programs_want_tcp():
             proc.wait()
     assert proc.returncode == 0 and "Traceback" not in err
     assert "Note (macOS)" in err and "rx150lab sim --tcp 8150" in err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("os_name", sorted(PLATFORMS))
+def test_every_module_imports_and_its_examples_run(os_name):
+    # test_doctests as it runs on that OS: what does not import or run there must be what the
+    # platform skips skip, and nothing more
+    from platform_skips import skip_reason
+
+    proc = run_as(os_name, """
+        import contextlib, doctest, importlib, io, pkgutil, rx150lab
+        names = sorted(m.name for m in pkgutil.walk_packages(rx150lab.__path__, "rx150lab."))
+        for name in names:
+            try:
+                module = importlib.import_module(name)
+            except Exception as exc:
+                print("broken", name, type(exc).__name__)
+                continue
+            with contextlib.redirect_stdout(io.StringIO()):
+                result = doctest.testmod(module, optionflags=doctest.ELLIPSIS |
+                                         doctest.NORMALIZE_WHITESPACE)
+            print("broken" if result.failed else "fine", name)
+    """, timeout=1200, block=os_name == "windows")   # macOS has the POSIX modules
+    out = _ok(proc)
+    broken = {line.split()[1] for line in out.splitlines() if line.startswith("broken")}
+    fine = {line.split()[1] for line in out.splitlines() if line.startswith("fine")}
+    assert len(fine) > 80
+    for name in broken:
+        assert skip_reason("test_doctests", [repr({"name": name})], os_name), name

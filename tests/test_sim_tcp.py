@@ -54,6 +54,9 @@ def _session(port, clock):
     for i, goal in zip(range(1, 6), (1800, 2300, 2200, 1900, 2600)):
         writer.addParam(i, list(goal.to_bytes(4, "little")))
     out.append(writer.txPacket())
+    # a Sync Write has no reply: a ping's round trip makes sure the server has taken it before
+    # time moves on (over TCP the server is another thread; in-process it is synchronous)
+    out.append(patient(lambda: ph.ping(port, 1)))
     clock.advance(5.0)
     reader = sdk.GroupSyncRead(port, ph, PRESENT_POSITION, 4)
     for i in range(1, 7):

@@ -23,8 +23,12 @@ from __future__ import annotations
 
 import ctypes
 import os
-import resource
 import sys
+
+try:
+    import resource
+except ImportError:  # Windows: the grader runs no student code there (grading/platforms.py)
+    resource = None
 
 __all__ = ["landlock_abi", "restrict_filesystem", "set_limits", "drop_privileges",
            "set_subreaper", "LandlockError"]
@@ -47,7 +51,7 @@ _REFER, _TRUNCATE, _IOCTL_DEV = 1 << 13, 1 << 14, 1 << 15
 _NET_BIND_TCP, _NET_CONNECT_TCP = 1 << 0, 1 << 1
 _SCOPE_ABSTRACT_UNIX_SOCKET, _SCOPE_SIGNAL = 1 << 0, 1 << 1
 
-_libc = ctypes.CDLL(None, use_errno=True)
+_libc = ctypes.CDLL(None, use_errno=True) if os.name == "posix" else None  # no libc on Windows
 
 
 class LandlockError(OSError):
