@@ -4,9 +4,9 @@ The grader contains untrusted notebooks with what only Linux offers: a fork serv
 limits, ``prctl`` (a subreaper, no_new_privs), Landlock for files and network, ``/proc`` to
 find and end every process a submission starts. Windows has no ``fork``; macOS has fork and
 resource limits but none of the rest, so a notebook graded there could read and change the
-instructor's files and use the network. ``rx150lab grade`` therefore refuses to run submissions on either and says where to
-grade instead; building a Gradescope autograder (``--gradescope-zip``) runs no student code and
-works everywhere (Gradescope grades on Linux).
+instructor's files and use the network. ``rx150lab grade`` therefore refuses to run
+submissions on either and says where to grade instead; building a Gradescope autograder
+(``--gradescope-zip``) runs no student code and works everywhere (Gradescope grades on Linux).
 
 >>> refusal("linux") is None
 True
