@@ -138,13 +138,16 @@ def test_a_student_script_runs_without_posix_modules(os_name, tmp_path):
         x = arm.get_ee_pose()[0, 3]
         print("x", round(float(x), 3))
         Viewer(arm).export_html({str(html)!r})
+        widget_viewer = Viewer(arm, mode="widget")
+        print("widget", type(widget_viewer.widget).__name__)
+        widget_viewer.close()
         bot = InterbotixManipulatorXS("rx150", "arm", "gripper", port="sim", speed="max")
         bot.arm.go_to_home_pose()
         print("world", type(World()).__name__, ServoBus(open_port("sim")).ping(1).model_name)
         print("modules", sorted(m for m in sys.modules if m in {POSIX_ONLY!r}))
     """))
     assert "x 0.25" in out
-    assert "world World XM430-W350" in out
+    assert "world World XM430-W350" in out and "widget MeshcatWidget" in out
     assert "modules []" in out
     assert html.stat().st_size > 10_000 and "<html" in html.read_text(encoding="utf-8")[:2000]
 
