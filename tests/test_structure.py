@@ -26,13 +26,9 @@ from rx150lab.sim import ManualClock
 ROOT = Path(rx150lab.__file__).parent
 MAX_LINES = 700
 
-#: import circles that other parts of the package still have to break (each a set of modules);
-#: when one is broken, delete it here: the test fails until then so that the list stays true
-KNOWN_CYCLES = [
-    {"rx150lab.sim.physics", "rx150lab.sim.servo"},
-    {"rx150lab.ik.closed_form", "rx150lab.ik.position"},
-    {"rx150lab.trajectory.checks", "rx150lab.trajectory.core", "rx150lab.trajectory.errors"},
-]
+#: import circles the package tolerates (each a set of modules): none; a module both sides of a
+#: circle need goes into a small module of its own, or one side takes the other as a Protocol
+KNOWN_CYCLES: list[set[str]] = []
 #: where no object reads another's underscore fields, and how many such reads are tolerated
 PUBLIC_ONLY = ["arm", "interbotix.py"]
 MAX_PRIVATE_READS = 0

@@ -1,6 +1,8 @@
 """An arm of the RX150's family as the closed-form solvers see it: its lengths (from
-``kinematics.planar_chain`` of the model given), its limits, its scalar FK, small helpers that
-word the reasons, and the checks every solver applies to a target and a start configuration.
+``kinematics.planar_chain`` of the model given), its limits, its scalar FK and the planar
+inverse both closed forms build on (``_planar``: the arm-plane joints for a gripper point and a
+pitch), small helpers that word the reasons, and the checks every solver applies to a target and
+a start configuration.
 
 ``geometry(model)`` makes an ``ArmGeometry`` once per model and keeps it; every solver function
 takes one as its first argument, so one solver serves the RX150 (the default everywhere) and
@@ -221,3 +223,26 @@ def tolerance(value, name: str) -> float:
     """A success threshold: finite, at least 1e-12 (double precision cannot do better)."""
     return arguments.real_scalar(value, name, lo=1e-12,
                                  hint="double precision cannot confirm less")
+
+
+def _planar(g: ArmGeometry, r: float, Y: float, s: float, elbow: int):
+    """(q2, q3, q4, c) putting the gripper centre at (r, Y) of the arm plane with pitch sum s.
+
+    (r, Y) is measured from the shoulder axis, Y positive *down*, so every angle below is an
+    ordinary counter-clockwise angle (a link at angle a points along (cos a, sin a)). ``elbow`` is
+    +1 (up) or -1 (down). c is the cosine of the elbow's inner angle: outside [-1, 1] the wrist
+    is out of the two-link arm's reach and the angles are those of the stretched / folded arm.
+    """
+    l2, l3, l4, cphi, sphi = g.l2, g.l3, g.l4, g.cphi, g.sphi
+    wr = r - l4 * math.cos(s)
+    wY = Y - l4 * math.sin(s)
+    c = (wr * wr + wY * wY - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)
+    cc = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)
+    sgam = elbow * math.sqrt(1.0 - cc * cc)
+    gam = math.atan2(sgam, cc)
+    A, B = l2 + l3 * cc, l3 * sgam
+    # q2 = angle(w) - angle(A + iB) + φ, as one atan2 so it lands in (-π, π]
+    ux, uy = wr * A + wY * B, wY * A - wr * B
+    q2 = math.atan2(uy * cphi + ux * sphi, ux * cphi - uy * sphi)
+    q3 = gam - g.phi
+    return q2, q3, s - q2 - q3, c

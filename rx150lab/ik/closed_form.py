@@ -30,38 +30,17 @@ from ._rx150 import (
     _fmt_p,
     _inside,
     _limit_words,
+    _planar,
     _total_violation,
     _wrap,
     geometry,
     parse_target,
 )
 from .nearest import nearest_planar
+from .position import nearest_position
 from .result import IKResult
 
 __all__ = ["analytic", "analytic_batch"]
-
-
-def _planar(g: ArmGeometry, r: float, Y: float, s: float, elbow: int):
-    """(q2, q3, q4, c) putting the gripper centre at (r, Y) of the arm plane with pitch sum s.
-
-    (r, Y) is measured from the shoulder axis, Y positive *down*, so every angle below is an
-    ordinary counter-clockwise angle (a link at angle a points along (cos a, sin a)). ``elbow`` is
-    +1 (up) or -1 (down). c is the cosine of the elbow's inner angle: outside [-1, 1] the wrist
-    is out of the two-link arm's reach and the angles are those of the stretched / folded arm.
-    """
-    l2, l3, l4, cphi, sphi = g.l2, g.l3, g.l4, g.cphi, g.sphi
-    wr = r - l4 * math.cos(s)
-    wY = Y - l4 * math.sin(s)
-    c = (wr * wr + wY * wY - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)
-    cc = 1.0 if c > 1.0 else (-1.0 if c < -1.0 else c)
-    sgam = elbow * math.sqrt(1.0 - cc * cc)
-    gam = math.atan2(sgam, cc)
-    A, B = l2 + l3 * cc, l3 * sgam
-    # q2 = angle(w) - angle(A + iB) + φ, as one atan2 so it lands in (-π, π]
-    ux, uy = wr * A + wY * B, wY * A - wr * B
-    q2 = math.atan2(uy * cphi + ux * sphi, ux * cphi - uy * sphi)
-    q3 = gam - g.phi
-    return q2, q3, s - q2 - q3, c
 
 
 def _waist_line(g: ArmGeometry, p, R, q1_ref: float) -> float:
@@ -174,7 +153,6 @@ def _pose_failure(g: ArmGeometry, p, R, q_ref, cands, planes, sideways, theta, t
         return IKResult(np.array(q), False, ep, eo, 0, reason, "analytic")
     q = _best_at_orientation(g, p, R, q_ref)
     if q is None:   # no configuration has this orientation at all: get the position nearest
-        from .position import nearest_position
         q, _ = nearest_position(g, p, q_ref)
     ep, eo, words = _attempt(g, q, p, R)
     reach = [abs(c) - 1.0 for _, _, c, _ in cands]

@@ -23,12 +23,12 @@ from ._rx150 import (
     _fmt_len,
     _fmt_p,
     _limit_words,
+    _planar,
     _total_violation,
     _units_hint,
     _violation,
     _wrap,
 )
-from .closed_form import _planar
 from .nearest import nearest_planar
 from .result import IKResult
 

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 from .. import arguments
 from .. import servo_profile as profile
@@ -49,7 +49,7 @@ from ..dynamixel.control_table import (
     table_for,
 )
 from ..units import CENTER_TICKS, RAD_PER_TICK, RETURN_DELAY_UNIT_S, TICKS_PER_REV
-from .clock import as_clock
+from .clock import Clock, as_clock
 from .motion import OVERLOAD_TIME_S, ServoMotion
 from .registers import (
     ACCESS,
@@ -72,13 +72,17 @@ from .registers import (
     default_image,
 )
 
-if TYPE_CHECKING:
-    from .physics import SimArm
-
-__all__ = ["SimServo", "OVERLOAD_TIME_S", "MAX_POSITION_RAD"]
+__all__ = ["SimServo", "ServoOwner", "OVERLOAD_TIME_S", "MAX_POSITION_RAD"]
 
 #: the extended-position range, ±256 turns (rad): where a shaft may be put
 MAX_POSITION_RAD = 256 * 2 * math.pi
+
+
+class ServoOwner(Protocol):
+    """What a servo needs of the arm it joins (``physics.SimArm``): the clock the arm steps its
+    servos on. The servo knows its arm only by this, so the arm's module may import this one."""
+
+    clock: Clock
 
 
 class SimServo(ServoMotion):
@@ -110,7 +114,7 @@ class SimServo(ServoMotion):
         self.mount_sign = -1.0 if arguments.flag(reverse_mount, "reverse_mount") else 1.0
         position_rad = arguments.real_scalar(position_rad, "position_rad", lo=-MAX_POSITION_RAD,
                                              hi=MAX_POSITION_RAD, unit="rad")
-        self._arm: SimArm | None = None
+        self._arm: ServoOwner | None = None
         self._owner_step: Callable[[float], None] | None = None
         self.on_position_jump: Callable[[], None] | None = None
         self.on_fault: Callable[[SimServo, int, float], None] | None = None
@@ -162,11 +166,11 @@ class SimServo(ServoMotion):
 
     # -- the arm it belongs to ----------------------------------------------------------------
     @property
-    def arm(self) -> SimArm | None:
-        """The ``SimArm`` this servo is one of, or None."""
+    def arm(self) -> ServoOwner | None:
+        """The arm (a ``SimArm``) this servo is one of, or None."""
         return self._arm
 
-    def join(self, arm: SimArm, step: Callable[[float], None], now: float) -> None:
+    def join(self, arm: ServoOwner, step: Callable[[float], None], now: float) -> None:
         """Become one of ``arm``'s servos at time ``now``: from then on ``step(now)``, the
         arm's, brings this servo up to time (the arm steps its servos together).
         The arm also sets ``on_position_jump`` (the shaft was put somewhere new: collisions must

@@ -7,12 +7,9 @@ True
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
-if TYPE_CHECKING:
-    from .checks import Violation
+from .violation import Violation
 
 __all__ = ["TrajectoryError", "TrajectoryLimitError", "CartesianPathError"]
 
