@@ -5,7 +5,7 @@ Overload on those servos (a reboot clears it); moving away is never blocked."""
 import numpy as np
 import pytest
 from _world_rig import BODY, Rig, grasp_height
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from rx150lab.dynamixel import ServoHardwareError
@@ -172,6 +172,11 @@ def crowded():
                      zip(RX150.lower.tolist(), RX150.upper.tolist())]),
        finger=st.floats(RX150.gripper.finger_min, RX150.gripper.finger_max),
        holding=st.booleans())
+# a held cube tilted beside the base, 47.7 mm from the waist axis at its nearest: outside the
+# 45 mm column (the column test once summed distances along two axes that are not at right
+# angles seen from above, and called it inside)
+@example(q=(-1.427750258308904, 1.6241609183646855, 0.6556675537775061, 1.552515071189563,
+            -2.496851692211581), finger=0.023951435984804606, holding=True)
 def test_the_contact_search_agrees_with_every_exact_test_run(crowded, q, finger, holding):
     arm = crowded.arms[0]
     held = crowded._held[id(arm)]

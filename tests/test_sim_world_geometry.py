@@ -4,13 +4,14 @@ inside boxes and along segments (an independent check of the separating-axis and
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from rx150lab.body import ArmBody
 from rx150lab.kinematics import LINK_NAMES, link_frames, rotation_z, rpy_to_matrix
 from rx150lab.model import RX150
 from rx150lab.sim.blocks import (
+    box_meets_column,
     boxes_overlap,
     footprints_overlap,
     point_in_box,
@@ -58,6 +59,52 @@ def test_boxes_overlap_agrees_with_sampled_points(c1, r1, e1, c2, r2, e2):
     # shrunk a little more than the grid spacing, an overlap the test missed must be thin
     if claimed and not shared:
         assert not boxes_overlap(a, b, tol=2 * max(e1, e2) / 8)
+
+
+#: a held cube tilted beside an arm's base, seen from above 47.7 mm from the waist axis at its
+#: nearest (sampled: 47.74 mm): outside the 45 mm column, though a test that added distances
+#: along two box axes (not at right angles seen from above) called it inside
+TILTED_BESIDE_THE_BASE = (
+    (-0.011496628394215273, 0.08001125138992732, 0.04053379052633084),
+    ((0.6674466504873614, -0.41834099387536355, 0.6160404058148904),
+     (-0.7365062283207869, -0.49293134611776923, 0.4632248521606032),
+     (0.1098796814606357, -0.7628954717770297, -0.6371161234376449)), 0.02)
+
+
+def test_a_tilted_cube_beside_the_column_is_outside_it():
+    b = TILTED_BESIDE_THE_BASE
+    pts = samples(b, 61)
+    slab = (pts[:, 2] > 0.0) & (pts[:, 2] < 0.10457)
+    nearest = np.hypot(pts[slab, 0], pts[slab, 1]).min()
+    assert 0.0477 < nearest < 0.0478
+    assert not box_meets_column(b, 0.045, 0.0, 0.10457)
+    assert not box_meets_column(b, 0.0477, 0.0, 0.10457)
+    assert box_meets_column(b, 0.0478, 0.0, 0.10457)      # the distance is exact, not a bound
+    assert not box_meets_column(b, 0.0478, 0.0, 0.0)       # nothing between heights 0 and 0
+
+
+@settings(max_examples=300, deadline=None)
+@given(c=st.tuples(COORD, COORD, st.floats(-0.06, 0.16)), r=st.tuples(ANGLE, ANGLE, ANGLE),
+       e=HALF, radius=st.floats(0.005, 0.08), top=st.floats(0.01, 0.12))
+@example(c=TILTED_BESIDE_THE_BASE[0], r=(0.0, 0.0, 0.0), e=0.02, radius=0.045, top=0.10457)
+def test_box_meets_column_agrees_with_sampled_points(c, r, e, radius, top):
+    b = box(c, r, e)
+    n = 13
+    claimed = box_meets_column(b, radius, 0.0, top)
+    pts = samples(b, n)
+    shared = ((pts[:, 2] > 0.0) & (pts[:, 2] < top) &
+              (np.hypot(pts[:, 0], pts[:, 1]) < radius)).any()
+    if shared:  # a sampled point of the box inside the column: they overlap
+        assert claimed
+    # the column shrunk by the grid spacing (every point of the box is nearer than that to a
+    # sample): an overlap the samples missed must be thinner
+    step = 2 * e / (n - 1)
+    if claimed and not shared:
+        assert not box_meets_column(b, radius - step, step, top - step)
+    # a box wholly above, below or beside the column never meets it
+    lo, hi = c[2] - e * math.sqrt(3), c[2] + e * math.sqrt(3)
+    if hi <= 0.0 or lo >= top or math.hypot(c[0], c[1]) >= radius + e * math.sqrt(3):
+        assert not claimed
 
 
 @settings(max_examples=150, deadline=None)

@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from .physics import SimArm
 
 __all__ = ["Block", "Box", "box_of", "segment_hits_box", "point_in_box", "boxes_overlap",
-           "footprints_overlap", "upright", "corners", "BLOCK_DENSITY_KG_M3"]
+           "footprints_overlap", "box_meets_column", "upright", "corners", "BLOCK_DENSITY_KG_M3"]
 
 #: density of a block (kg/m³), for the load it puts on the arm: a wooden cube (an estimate)
 BLOCK_DENSITY_KG_M3 = 600.0
@@ -283,6 +283,65 @@ def footprints_overlap(p: Box, q: Box, tol: float = 0.0) -> bool:
         if abs(dx * ux + dy * uy) >= ra + rb:
             return False
     return True
+
+
+#: the corner pairs of ``corners`` joined by an edge (their indices differ in one sign)
+_EDGES = [(i, i | bit) for bit in (1, 2, 4) for i in range(8) if not i & bit]
+
+
+def box_meets_column(box: Box, radius: float, z_lo: float, z_hi: float) -> bool:
+    """Whether a box reaches inside the vertical cylinder of ``radius`` about the z axis between
+    heights ``z_lo`` and ``z_hi`` (open: touching its surface is not inside).
+
+    Exact: the part of the box between the two heights is a convex solid whose corners are the
+    box's own corners in that range and the points where its edges cross the two heights; seen
+    from above it is the convex hull of those points, and the box is inside the cylinder where
+    that polygon comes nearer the axis than ``radius``.
+    """
+    pts = corners(box)
+    if max(p[2] for p in pts) <= z_lo or min(p[2] for p in pts) >= z_hi or radius <= 0.0:
+        return False
+    flat = [(p[0], p[1]) for p in pts if z_lo <= p[2] <= z_hi]
+    for i, j in _EDGES:
+        a, b = pts[i], pts[j]
+        for h in (z_lo, z_hi):
+            if (a[2] - h) * (b[2] - h) < 0.0:
+                t = (h - a[2]) / (b[2] - a[2])
+                flat.append((a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])))
+    return _distance_to_hull(flat) < radius
+
+
+def _distance_to_hull(points: list[tuple[float, float]]) -> float:
+    """The distance from the origin to the convex hull of plane points (0 inside it)."""
+    pts = sorted(set(points))
+    if len(pts) == 1:
+        return math.hypot(*pts[0])
+
+    def cross(o, a, b) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    # Andrew's monotone chain: the hull counter-clockwise, collinear points dropped
+    lower: list[tuple[float, float]] = []
+    upper: list[tuple[float, float]] = []
+    for chain, seq in ((lower, pts), (upper, reversed(pts))):
+        for p in seq:
+            while len(chain) >= 2 and cross(chain[-2], chain[-1], p) <= 0.0:
+                chain.pop()
+            chain.append(p)
+    hull = lower[:-1] + upper[:-1]
+    edges = list(zip(hull, hull[1:] + hull[:1], strict=True))
+    origin = (0.0, 0.0)
+    if len(hull) >= 3 and all(cross(a, b, origin) >= 0.0 for a, b in edges):
+        return 0.0
+    return min(_distance_to_segment(a, b) for a, b in edges)
+
+
+def _distance_to_segment(a: tuple[float, float], b: tuple[float, float]) -> float:
+    """The distance from the origin to the plane segment a-b."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    n = dx * dx + dy * dy
+    t = 0.0 if n == 0.0 else min(max(-(a[0] * dx + a[1] * dy) / n, 0.0), 1.0)
+    return math.hypot(a[0] + t * dx, a[1] + t * dy)
 
 
 def upright(pose: np.ndarray) -> np.ndarray:

@@ -18,11 +18,11 @@ import numpy as np
 from .blocks import (
     Block,
     Box,
+    box_meets_column,
     box_of,
     boxes_overlap,
     corners,
     footprints_overlap,
-    point_in_box,
     segment_hits_box,
     transform_box,
     upright,
@@ -326,24 +326,8 @@ def _rests_on(b: Block, base: Block) -> bool:
 
 
 def _box_in_column(box: Box, body) -> bool:
-    """Whether a box (in an arm's base frame) enters its base column: its corners' or centre's
-    height range meets the column's and the square seen from above comes within its radius."""
-    pts = corners(box)
-    z_lo, z_hi = min(p[2] for p in pts), max(p[2] for p in pts)
-    if z_hi <= CONTACT_TOL_M or z_lo >= body.base_height - CONTACT_TOL_M:
-        return False
-    r = body.base_radius - CONTACT_TOL_M
-    if point_in_box((0.0, 0.0, min(max(box[0][2], 0.0), body.base_height)), box, CONTACT_TOL_M):
-        return True
-    # the distance from the axis to the box's footprint, in the plane: along the two box axes
-    # that lie most nearly level (a box turned on its side has its own z axis level)
-    (cx, cy, _), axes, e = box
-    dist = 0.0
-    for u in sorted(axes, key=lambda a: a[0] * a[0] + a[1] * a[1])[1:]:
-        n = math.hypot(u[0], u[1])
-        if n < 1e-9:
-            continue
-        proj = abs(-cx * u[0] - cy * u[1]) / n
-        dist += max(0.0, proj - e * n) ** 2
-    return math.sqrt(dist) < r
-
+    """Whether a box (in an arm's base frame) enters its base column, the vertical cylinder of
+    ``body.base_radius`` about the waist axis from the table to ``body.base_height``; a box
+    within ``CONTACT_TOL_M`` of its surface touches it without entering."""
+    return box_meets_column(box, body.base_radius - CONTACT_TOL_M, CONTACT_TOL_M,
+                            body.base_height - CONTACT_TOL_M)
