@@ -21,6 +21,7 @@ from, so it can be evaluated anywhere and re-sampled at another rate. The durati
   waypoint, like Interbotix's ``set_ee_cartesian_trajectory``.
 - ``checks``: ``check_trajectory`` / ``first_violation``: joint limits, speeds and accelerations;
   the error names the first violation, its joint and servo, and its time.
+- ``violation``: ``Violation``, one limit broken (what the checks find and the error carries).
 - ``errors``: ``TrajectoryError`` (a ValueError; every bad argument raises it, naming the
   argument, its value and the fix), ``TrajectoryLimitError``, ``CartesianPathError``.
 
@@ -47,7 +48,7 @@ finite number greater than 0, e.g. moving_time=2.0
 from __future__ import annotations
 
 from .cartesian import MAX_WAYPOINTS, cartesian_line, cartesian_waypoints
-from .checks import Violation, check_trajectory, first_violation
+from .checks import check_trajectory, first_violation
 from .core import MAX_SAMPLES, THESIS_SAMPLES, Trajectory, sample_times
 from .errors import CartesianPathError, TrajectoryError, TrajectoryLimitError
 from .polynomial import finite_difference_velocities, polynomial_trajectory
@@ -59,6 +60,7 @@ from .time_scaling import (
     quintic_time_scaling,
     time_scaling,
 )
+from .violation import Violation
 
 __all__ = [
     "Trajectory",
