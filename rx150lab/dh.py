@@ -22,6 +22,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 import sympy
+from sympy.simplify.fu import TR10i
 
 from . import arguments
 from .kinematics.dh_chain import dh_rows
@@ -193,12 +194,25 @@ def _clean_numbers(expr):
     return expr.xreplace(subs) if subs else expr
 
 
+def _has_trig_power(expr) -> bool:
+    """Whether a power of sin or cos is left, where only a Pythagorean rewrite can help."""
+    return any(isinstance(p.base, (sympy.sin, sympy.cos)) for p in expr.atoms(sympy.Pow))
+
+
 def _tidy(expr):
-    # expand then trigsimp folds cos(q2)cos(q3) - sin(q2)sin(q3) into cos(q2 + q3); the numbers a
-    # student typed stay as they are (no nsimplify).
+    # A chain product is a sum of products of sines and cosines of single angles: expanding it
+    # and folding cos(a)cos(b) - sin(a)sin(b) into cos(a + b) (fu's TR10i) gives the joint sums
+    # a student writes, cos(q2 + q3 + q4), in a fraction of trigsimp's time; factor_terms pulls
+    # out the common cos(q1). Only when a sin² or cos² is left (twists that cancel) does the
+    # general trigsimp run, and then on the much smaller folded form. The numbers a student typed
+    # stay as they are (no nsimplify).
     if not expr.free_symbols:
         return _clean_numbers(expr)
-    return _clean_numbers(sympy.trigsimp(sympy.expand_trig(_clean_numbers(expr))))
+    folded = TR10i(sympy.expand(sympy.expand_trig(_clean_numbers(expr))))
+    folded = _clean_numbers(sympy.factor_terms(folded))
+    if _has_trig_power(folded):
+        folded = _clean_numbers(sympy.trigsimp(folded))
+    return folded
 
 
 def fk_symbolic(table: Iterable, tool: object = None, modified: bool = False, simplify: bool = True,

@@ -1,6 +1,7 @@
 """rx150lab.dh: sympy link matrices, symbolic FK of any table, lambdify, against fk and by hand."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -47,20 +48,44 @@ def test_theta_written_with_the_joint_symbol_is_used_as_written():
     assert sympy.simplify(a - b) == sympy.zeros(4)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("modified", [False, True])
 def test_symbolic_rx150_fk_is_readable_and_equals_fk(modified):
     table = RX150.mdh_table if modified else RX150.dh_table
+    t0 = time.process_time()
     T = dh.fk_symbolic(table, RX150.tool, modified=modified)
+    # CPU time, not wall time: the lab cell must stay interactive (it took 8 s with a global
+    # trigsimp; the targeted folding takes about 0.2 s)
+    assert time.process_time() - t0 < 2.0
     q1, q2, q3, q4, q5 = dh.joint_symbols(5)
     # the simplified result shows the pitch sum, as a student would write it
     assert T[2, 0] == -sympy.sin(q2 + q3 + q4)
     assert T[0, 0] == sympy.cos(q1) * sympy.cos(q2 + q3 + q4)
+    assert T[2, 1] == sympy.sin(q5) * sympy.cos(q2 + q3 + q4)
+    assert T[3, :] == sympy.Matrix([[0, 0, 0, 1]])
+    # no product of a single joint's sine and cosine is left for the student to fold by hand
+    assert all(not e.has(sympy.cos(q2) * sympy.cos(q3)) for e in T)
     f = sympy.lambdify(dh.joint_symbols(5), T, "numpy")
-    for q in Q[:20]:
+    for q in Q:
         assert_allclose(np.array(f(*q), dtype=float), fk(q), atol=1e-12)
     # and its LaTeX renders
     assert r"\cos{\left(q_{2} + q_{3} + q_{4} \right)}" in dh.to_latex(T, "T")
+
+
+@pytest.mark.parametrize("table", [
+    [(0, 0, 0, sympy.pi / 2), (0, 0, 0, -sympy.pi / 2)],            # twists that cancel
+    [(0, 0.1, 0, sympy.pi / 2), (0, 0, 0.2, 0), (0.3, 0, 0.1, -sympy.pi / 2)],
+    [(0.3, 0, 1, 0), (-0.3, 0, 1, 0.2)],                            # offsets that cancel
+])
+def test_folded_fk_matches_the_general_trigsimp(table):
+    # the targeted folding must give what a global trigsimp of the raw product gives
+    q = dh.joint_symbols(len(table))
+    raw = dh.fk_symbolic(table, simplify=False)
+    ref = raw.applyfunc(lambda e: sympy.trigsimp(sympy.expand_trig(e)))
+    T = dh.fk_symbolic(table)
+    f, g = sympy.lambdify(q, T, "numpy"), sympy.lambdify(q, ref, "numpy")
+    for v in np.random.default_rng(3).uniform(-3, 3, size=(50, len(q))):
+        assert_allclose(np.array(f(*v), dtype=float), np.array(g(*v), dtype=float), atol=1e-12)
+    assert sum(sympy.count_ops(e) for e in T) <= sum(sympy.count_ops(e) for e in ref)
 
 
 @pytest.mark.parametrize("modified", [False, True])
