@@ -5,8 +5,13 @@ writable folder of the student's (``~/rx150lab-labs`` by default), so updating t
 (``git pull``) never clashes with the student's work: a notebook the student has not got yet is
 copied; one the student has not changed since it was copied is updated to the course's current
 version; one the student has changed is **never** overwritten (the command says so and where
-the course's version is). Then JupyterLab opens there, on the simulator unless ``--port`` names
-a real arm: the notebooks read the port from the environment variable ``RX150LAB_PORT``.
+the course's version is). Then JupyterLab opens there (``--classic``: the Notebook 7 interface),
+on the simulator unless ``--arm-port`` names a real arm: the notebooks read the arm's port from
+the environment variable ``RX150LAB_PORT``. ``--jupyter-port`` is the web server's own port.
+
+JupyterLab runs as a child process in a session of its own, so the command owns its lifetime:
+Ctrl-C, SIGTERM, SIGHUP (the terminal closed) or Ctrl-Break on Windows stop the server and its
+kernels, and so does the command ending any other way; no server is left behind.
 
 >>> import tempfile
 >>> course, mine = Path(tempfile.mkdtemp()), Path(tempfile.mkdtemp()) / "labs"
@@ -19,20 +24,31 @@ copied  DIR/01_forward_kinematics.ipynb
 from __future__ import annotations
 
 import argparse
+import atexit
 import hashlib
 import json
 import os
 import shutil
+import signal
+import socket
 import subprocess
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-__all__ = ["PORT_ENV", "DEFAULT_DIR", "course_labs", "sync_labs", "configure", "run", "main"]
+from .platform_support import detached, stop_detached
+
+__all__ = ["PORT_ENV", "DEFAULT_DIR", "DEFAULT_JUPYTER_PORT", "course_labs", "sync_labs",
+           "describe_arm", "configure", "serve", "run", "main"]
 
 #: the port the notebooks use (``PORT = os.environ.get("RX150LAB_PORT", "sim")``)
 PORT_ENV = "RX150LAB_PORT"
 DEFAULT_DIR = Path.home() / "rx150lab-labs"
+#: JupyterLab's usual port; when it is taken the next free one is used
+DEFAULT_JUPYTER_PORT = 8888
+#: what the command stops JupyterLab on (SIGBREAK: Ctrl-Break in a Windows console)
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP", "SIGBREAK")
+                     if hasattr(signal, n))
 #: what was copied, and the copy's hash, so an unchanged copy can be updated safely
 MANIFEST = ".rx150lab-copied.json"
 
@@ -88,19 +104,106 @@ def sync_labs(source: Path, folder: Path) -> list[str]:
     return report
 
 
+def _tcp_port(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = -1
+    if not 1 <= n <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a TCP port: give a number from 1 to "
+                                         f"65535, e.g. 8890")
+    return n
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     """The ``lab`` command's arguments."""
     parser.add_argument("lab", nargs="?", metavar="NN",
                         help="open this lab's notebook (e.g. 01); default: the folder")
     parser.add_argument("--dir", type=Path, default=DEFAULT_DIR,
                         help=f"your labs folder (default: {DEFAULT_DIR})")
-    parser.add_argument("--port", default=None,
-                        help="the arm the notebooks use: sim (default) or a serial port such "
-                             "as /dev/ttyUSB0 or COM5")
+    parser.add_argument("--arm-port", "--port", dest="arm_port", default=None, metavar="PORT",
+                        help="the arm the notebooks use: sim (the simulated arm, default) or "
+                             "the arm's serial port such as /dev/ttyUSB0 or COM5 (--port is "
+                             "the same option's old name)")
+    parser.add_argument("--jupyter-port", type=_tcp_port, default=None, metavar="N",
+                        help=f"the port JupyterLab serves on at localhost (default: "
+                             f"{DEFAULT_JUPYTER_PORT}, or the next free one)")
+    parser.add_argument("--classic", action="store_true",
+                        help="open the classic Notebook interface (Notebook 7) instead of "
+                             "JupyterLab")
     parser.add_argument("--no-browser", action="store_true",
-                        help="start JupyterLab without opening a browser (it prints the URL)")
+                        help="start the server without opening a browser (it prints the URL)")
     parser.add_argument("--copy-only", action="store_true",
                         help="copy the notebooks, do not start JupyterLab")
+
+
+def _port_free(port: int) -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def _jupyter_port(asked: int | None) -> int | None:
+    """The port to serve on: the one asked for if free, else the first free from 8888 on;
+    None when the asked one is taken."""
+    if asked is not None:
+        return asked if _port_free(asked) else None
+    for port in range(DEFAULT_JUPYTER_PORT, DEFAULT_JUPYTER_PORT + 50):
+        if _port_free(port):
+            return port
+    return DEFAULT_JUPYTER_PORT   # let the server say what is wrong
+
+
+def describe_arm(port: str) -> str:
+    """How the startup line names the arm the notebooks use.
+
+    >>> describe_arm("sim"), describe_arm("/dev/ttyUSB0")
+    ('simulated RX150', '/dev/ttyUSB0')
+    """
+    return "simulated RX150" if port == "sim" else port
+
+
+class _Stopped(Exception):
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise_stopped(signum, frame):
+    raise _Stopped(signum)
+
+
+def serve(command: Sequence[str], cwd: Path, env: dict[str, str]) -> int:
+    """Run the Jupyter server ``command`` as a child in a session of its own until it ends or
+    this process is told to stop (``STOP_SIGNALS``); either way the server is stopped before
+    this returns, and at interpreter exit. The exit status: the server's, 0 after Ctrl-C,
+    128 + the signal's number after another signal."""
+    proc = subprocess.Popen(list(command), cwd=cwd, env=env, **detached())
+    atexit.register(stop_detached, proc)
+    previous = {}
+    try:
+        for s in STOP_SIGNALS:
+            previous[s] = signal.signal(s, _raise_stopped)
+    except ValueError:   # not the main thread: no handlers, the finally still stops the server
+        pass
+    status = 0
+    try:
+        status = proc.wait()
+    except (_Stopped, KeyboardInterrupt) as stop:
+        signum = stop.signum if isinstance(stop, _Stopped) else signal.SIGINT
+        status = 0 if signum == signal.SIGINT else 128 + int(signum)
+        print(f"stopping the server ({signal.Signals(signum).name}) ...", file=sys.stderr)
+    finally:
+        for s in previous:   # a second Ctrl-C must not cut the shutdown short
+            signal.signal(s, signal.SIG_IGN)
+        stop_detached(proc)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        atexit.unregister(stop_detached)
+    return status
 
 
 def run(args: argparse.Namespace) -> int:
@@ -129,28 +232,37 @@ def run(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             return 1
         target = matches[0].name
-    port = args.port or os.environ.get(PORT_ENV) or "sim"
+    port = args.arm_port or os.environ.get(PORT_ENV) or "sim"
     if args.copy_only:
-        print(f"your labs are in {folder} (the notebooks will use port {port})")
+        print(f"your labs are in {folder}; the arm: {describe_arm(port)}")
         return 0
+    app, package, name = (("notebook", "notebook", "Notebook") if args.classic
+                          else ("jupyterlab", "jupyterlab", "JupyterLab"))
     try:
-        import jupyterlab  # noqa: F401  (only to say clearly when it is missing)
+        __import__(package)   # only to say clearly when it is missing
     except ImportError:
-        print("error: JupyterLab is not installed: pip install jupyterlab (or open the "
+        other = "leave out --classic to use JupyterLab" if args.classic else "use --classic"
+        print(f"error: {name} is not installed: pip install "
+              f"{'notebook>=7' if args.classic else 'jupyterlab'} (or {other}, or open the "
               f"notebooks in {folder} with your own editor).", file=sys.stderr)
         return 1
-    command = [sys.executable, "-m", "jupyterlab", f"--ServerApp.root_dir={folder}"]
+    http_port = _jupyter_port(args.jupyter_port)
+    if http_port is None:
+        print(f"error: port {args.jupyter_port} is already in use (another Jupyter server?); "
+              f"pass another --jupyter-port, or leave it out to take the next free one.",
+              file=sys.stderr)
+        return 1
+    command = [sys.executable, "-m", app, f"--ServerApp.root_dir={folder}",
+               f"--ServerApp.port={http_port}", "--ServerApp.port_retries=0"]
     if args.no_browser:
         command.append("--no-browser")
     if hasattr(os, "geteuid") and os.geteuid() == 0:   # a container; JupyterLab refuses root
         command.append("--allow-root")
     if target:
         command.append(target)
-    print(f"opening JupyterLab in {folder} on port {port!r} (stop it with Ctrl-C twice)")
-    try:
-        return subprocess.call(command, cwd=folder, env={**os.environ, PORT_ENV: port})
-    except KeyboardInterrupt:
-        return 0
+    print(f"{name} on http://localhost:{http_port} (its address with the login token follows) "
+          f"in {folder}; the arm: {describe_arm(port)}. Stop it with Ctrl-C.", flush=True)
+    return serve(command, folder, {**os.environ, PORT_ENV: port})
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -10,6 +10,7 @@ rx150lab runs on all three; the few places where they differ ask this module ins
   of failing with UnicodeEncodeError (a Windows console redirected to a file is cp1252);
 - ``detached()``: ``subprocess.Popen`` options for a helper process that a Ctrl-C in its
   parent's console must not stop (its own session on POSIX, its own process group on Windows);
+  ``stop_detached(proc)`` stops such a process and whatever it started, so none outlives it;
 - ``replace_file(src, dst)``: ``os.replace`` that rides out Windows refusing to replace a file
   another process (a reader, an antivirus scan) has open for a moment.
 
@@ -22,13 +23,17 @@ b'>= -> OK'
 from __future__ import annotations
 
 import codecs
+import contextlib
 import os
+import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 __all__ = ["system", "is_windows", "is_macos", "is_linux", "has_pty", "serial_port_help",
-           "example_port", "console_safe", "detached", "replace_file", "ASCII_FALLBACKS"]
+           "example_port", "console_safe", "detached", "stop_detached", "replace_file",
+           "ASCII_FALLBACKS"]
 
 #: how long ``replace_file`` keeps trying on Windows before it gives up
 REPLACE_PATIENCE_S = 2.0
@@ -142,6 +147,49 @@ def detached() -> dict:
     if is_windows():
         return {"creationflags": getattr(subprocess, "CREATE_NEW_PROCESS_GROUP", 0)}
     return {"start_new_session": True}
+
+
+def _children(pid: int) -> list[int]:
+    """PIDs whose parent is ``pid``, where /proc lists them (Jupyter kernels run in sessions of
+    their own, not in the server's group); empty elsewhere."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        with contextlib.suppress(OSError, ValueError, IndexError):
+            fields = stat.read_text(encoding="ascii").rsplit(")", 1)[1].split()
+            if int(fields[1]) == pid:
+                out.append(int(stat.parent.name))
+    return out
+
+
+def stop_detached(proc: subprocess.Popen, grace_s: float = 15.0) -> None:
+    """Stop a process started with ``detached()`` and what it started: ask politely (SIGTERM to
+    its session's group; CTRL_BREAK to its process group on Windows), wait up to ``grace_s``,
+    then kill. Safe to call twice or on a process that has ended."""
+    if is_windows() or not hasattr(os, "killpg"):
+        if proc.poll() is None:
+            with contextlib.suppress(OSError, ValueError):
+                proc.send_signal(getattr(signal, "CTRL_BREAK_EVENT", signal.SIGTERM))
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                proc.wait(timeout=grace_s)
+        if proc.poll() is None:
+            proc.kill()
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                proc.wait(timeout=5)
+        return
+    kernels = _children(proc.pid)
+    if proc.poll() is None:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(proc.pid, signal.SIGTERM)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(timeout=grace_s)
+    # what lives in its group (a server's kernels) must not outlive it
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(proc.pid, signal.SIGKILL)
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        proc.wait(timeout=5)
+    for pid in kernels:  # a server that had to be killed leaves its kernels behind
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.kill(pid, signal.SIGKILL)
 
 
 def replace_file(src, dst) -> None:

@@ -69,7 +69,7 @@ def test_a_damaged_record_updates_nothing(course):
 def test_the_command_copies_the_course_labs(tmp_path, capsys):
     assert labs.main(["--dir", str(tmp_path), "--copy-only"]) == 0
     out = capsys.readouterr().out
-    assert "copied" in out and "port sim" in out
+    assert "copied" in out and "the arm: simulated RX150" in out
     assert (tmp_path / "01_forward_kinematics.ipynb").read_bytes() == (
         ROOT / "labs" / "01_forward_kinematics.ipynb").read_bytes()
 
@@ -122,7 +122,8 @@ def test_jupyterlab_opens_on_the_copy_with_the_simulator(tmp_path):
                                f"&token={token}"))["type"] == "notebook"
         assert "python3" in json.loads(_get(f"{base}/api/kernelspecs?token={token}"))[
             "kernelspecs"]
-        assert any("on port 'sim'" in s for s in seen)
+        assert any("JupyterLab on http://localhost:" in s and "the arm: simulated RX150" in s
+                   for s in seen), "".join(seen)
     finally:
         os.killpg(proc.pid, signal.SIGTERM)
         proc.wait(timeout=30)

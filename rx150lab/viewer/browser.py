@@ -11,7 +11,6 @@ import contextlib
 import json
 import os
 import shutil
-import signal
 import socket
 import subprocess
 import sys
@@ -20,7 +19,7 @@ import time
 import urllib.request
 from pathlib import Path
 
-from ..platform_support import detached
+from ..platform_support import detached, stop_detached
 
 __all__ = ["CHROMIUM_ARGS", "chromium_path", "launch_chromium", "jupyterlab", "free_port",
            "open_notebook", "this_python_kernelspec", "SCENE_JS"]
@@ -147,46 +146,9 @@ def jupyterlab(root_dir, timeout_s: float = 90.0, app: str = "jupyterlab"):
                 time.sleep(0.2)
         yield url
     finally:
-        _stop_group(proc)
+        stop_detached(proc)
         log.close()
         shutil.rmtree(private, ignore_errors=True)
-
-
-def _children(pid: int) -> list[int]:
-    """PIDs whose parent is ``pid`` (kernels run in sessions of their own, not in its group)."""
-    out = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        with contextlib.suppress(OSError, ValueError, IndexError):
-            fields = stat.read_text(encoding="ascii").rsplit(")", 1)[1].split()
-            if int(fields[1]) == pid:
-                out.append(int(stat.parent.name))
-    return out
-
-
-def _stop_group(proc: subprocess.Popen) -> None:
-    if not hasattr(os, "killpg"):  # Windows: no process groups to signal, no /proc
-        proc.terminate()
-        with contextlib.suppress(subprocess.TimeoutExpired):
-            proc.wait(timeout=15)
-        if proc.poll() is None:
-            proc.kill()
-        return
-    kernels = _children(proc.pid)
-    if proc.poll() is None:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            pass
-    # kernels live in the server's process group: make sure none outlives it
-    with contextlib.suppress(ProcessLookupError, PermissionError):
-        os.killpg(proc.pid, signal.SIGKILL)
-    with contextlib.suppress(subprocess.TimeoutExpired):
-        proc.wait(timeout=5)
-    for pid in kernels:  # a server that had to be killed leaves its kernels behind
-        with contextlib.suppress(ProcessLookupError, PermissionError):
-            os.kill(pid, signal.SIGKILL)
 
 
 def _kernel_idle(base_url: str, name: str) -> bool:
