@@ -94,6 +94,19 @@ def show(value: object, limit: int = 80) -> str:
     return text if len(text) <= limit else text[:limit - 4] + " ..."
 
 
+def short_values(values: object, decimals: int = 3) -> str:
+    """A vector rounded for a repr: ``[0.1, -0.25, 0]``; more than 8 values are elided.
+
+    >>> short_values([0.12345, -0.25, 0.0]), short_values(range(12))
+    ('[0.123, -0.25, 0]', '[0, 1, 2, ..., 9, 10, 11]')
+    """
+    a = np.round(np.asarray(values, dtype=float).reshape(-1), decimals) + 0.0  # no "-0."
+    text = np.array2string(a, threshold=8, edgeitems=3, separator=", ",
+                           formatter={"float_kind": lambda v: f"{v:.{decimals}f}".rstrip("0")
+                                      .rstrip(".")})
+    return " ".join(text.split())
+
+
 def _kind(value: object) -> str:
     """What a value is, for 'not ...': 'str', 'None', 'bool', 'an array of complex'."""
     if value is None:

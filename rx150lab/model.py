@@ -302,6 +302,13 @@ class ArmModel:
             raise ValueError(f"{self.name}: need moving_time > 0 and 0 <= accel_time <= "
                              f"moving_time / 2 (s); got {self.moving_time}, {self.accel_time}")
 
+    def __repr__(self) -> str:
+        # the dataclass repr spells out every limit, URDF joint and DH row: about 5 kB
+        ids = sorted(self.servo_ids.values())
+        return (f"<ArmModel {self.name}: {self.n_joints} joints ({self.joint_names[0]} ... "
+                f"{self.joint_names[-1]}) + {self.gripper_name}, servo IDs {ids[0]}-{ids[-1]}, "
+                f"{self.baud_rate} baud>")
+
     @property
     def n_joints(self) -> int:
         """Number of arm joints (the gripper is not one)."""

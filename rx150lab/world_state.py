@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .arguments import short_values
+
 if TYPE_CHECKING:
     from .model import ArmModel
 
@@ -73,6 +75,19 @@ class ArmSnapshot:
     def __post_init__(self) -> None:
         object.__setattr__(self, "base_pose", _frozen_pose(self.base_pose))
 
+    def __repr__(self) -> str:
+        # the dataclass repr spells out the whole ArmModel and every event: kilobytes
+        where = "" if self.index is None else f" #{self.index}"
+        on = sum(bool(v) for v in self.torque.values())
+        errors = sum(1 for v in self.hardware_error_status.values() if v)
+        extra = "".join([f", {errors} in hardware error" if errors else "",
+                         f", {len(self.events)} events" if self.events else "",
+                         f", holding {', '.join(self.holding)}" if self.holding else ""])
+        return (f"<ArmSnapshot {self.model.name}{where} at {self.time:.3f} s: q "
+                f"{short_values(self.joint_positions)} rad, fingers "
+                f"{self.finger_position_m * 1000:.1f} mm, torque on {on}/{len(self.torque)}"
+                f"{extra}>")
+
     @property
     def contacts(self) -> list[dict]:
         """The contact events, oldest first."""
@@ -123,6 +138,12 @@ class BlockSnapshot:
     def __post_init__(self) -> None:
         object.__setattr__(self, "pose", _frozen_pose(self.pose))
 
+    def __repr__(self) -> str:
+        state = (f"held by arm {self.held_by}" if self.held_by is not None
+                 else f"on {self.resting_on}" if self.resting_on else "in the air")
+        return (f"<BlockSnapshot {self.name!r}: {self.color} {self.size * 1000:.0f} mm at "
+                f"{short_values(self.position)} m, {state}>")
+
     @property
     def held_by(self) -> int | None:
         """The arm whose gripper carries the block (its first holder), or None."""
@@ -154,6 +175,16 @@ class WorldSnapshot:
     arms: tuple[ArmSnapshot, ...]
     blocks: tuple[BlockSnapshot, ...] = field(default=())
     table_z: float = 0.0
+
+    def __repr__(self) -> str:
+        # one line; each arm and block has its own short repr (snap.arms[0], snap.block("red"))
+        arms = "; ".join(f"{a.model.name} q {short_values(a.joint_positions, 2)}"
+                         for a in self.arms[:2]) + ("; ..." if len(self.arms) > 2 else "")
+        names = ", ".join(b.name for b in self.blocks[:4]) + (", ..." if len(self.blocks) > 4
+                                                               else "")
+        return (f"<WorldSnapshot at {self.time:.3f} s: {len(self.arms)} "
+                f"arm{'s' if len(self.arms) != 1 else ''} ({arms}), {len(self.blocks)} "
+                f"block{'s' if len(self.blocks) != 1 else ''}{f' ({names})' if names else ''}>")
 
     def block(self, name: str) -> BlockSnapshot:
         """The block called ``name``."""

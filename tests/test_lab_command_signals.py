@@ -78,8 +78,8 @@ def test_a_signal_to_the_command_stops_jupyterlab(tmp_path, signum):
     env = {**os.environ, "JUPYTER_RUNTIME_DIR": str(tmp_path / "runtime"),
            "JUPYTER_CONFIG_DIR": str(tmp_path / "config")}
     env.pop(labs.PORT_ENV, None)
-    cmd = [sys.executable, "-m", "rx150lab.cli", "lab", "--no-browser", "--dir", str(tmp_path / "l"),
-           "--jupyter-port", str(port), "--arm-port", "sim"]
+    cmd = [sys.executable, "-m", "rx150lab.cli", "lab", "--no-browser",
+           "--dir", str(tmp_path / "l"), "--jupyter-port", str(port), "--arm-port", "sim"]
     # its own session, as a terminal would start it; the signal goes to this one process only
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=env, start_new_session=True)

@@ -127,6 +127,17 @@ class Trajectory:
     def __len__(self) -> int:
         return len(self.t)
 
+    def __repr__(self) -> str:
+        # the dataclass repr printed every sample (tens of kB for a notebook cell's last line)
+        names = self.joint_names or ()
+        joints = (", ".join(names) if len(names) <= 2 else f"{names[0]} ... {names[-1]}")
+        joints = f" ({joints})" if names else ""
+        kind = "" if self.evaluator is not None else " (recorded)"
+        return (f"<Trajectory{kind}: {len(self.t)} samples over {self.duration:.2f} s, "
+                f"{self.n_joints} joint{'s' if self.n_joints != 1 else ''}{joints}, from "
+                f"{arguments.short_values(self.q[0])} to {arguments.short_values(self.q[-1])} "
+                f"rad>")
+
     @property
     def n_joints(self) -> int:
         """Number of joints (columns of ``q``)."""
