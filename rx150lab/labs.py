@@ -36,7 +36,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from .platform_support import detached, stop_detached
+from .platform_support import detached, is_windows, stop_detached
 
 __all__ = ["PORT_ENV", "DEFAULT_DIR", "DEFAULT_JUPYTER_PORT", "course_labs", "sync_labs",
            "describe_arm", "configure", "serve", "run", "main"]
@@ -139,6 +139,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def _port_free(port: int) -> bool:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        if not is_windows():   # as the server binds: a port in TIME_WAIT is free (on Windows
+            # the option would let two servers share a port)
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             s.bind(("127.0.0.1", port))
         except OSError:

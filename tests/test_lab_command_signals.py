@@ -24,9 +24,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _answers(port: int) -> bool:
+def _answers(port: int, path: str = "/api") -> bool:
     try:
-        with urllib.request.urlopen(f"http://127.0.0.1:{port}/api", timeout=5) as r:
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}{path}", timeout=5) as r:
             return r.status == 200
     except OSError:
         return False
@@ -70,8 +70,11 @@ def _server_pid(port: int) -> int | None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
-def test_a_signal_to_the_command_stops_jupyterlab(tmp_path, signum):
+@pytest.mark.parametrize(("signum", "ui"), [(signal.SIGTERM, "JupyterLab"),
+                                           (signal.SIGHUP, "JupyterLab"),
+                                           (signal.SIGINT, "JupyterLab"),
+                                           (signal.SIGTERM, "Notebook")])
+def test_a_signal_to_the_command_stops_jupyterlab(tmp_path, signum, ui):
     if not os.path.isdir("/proc/net"):
         pytest.skip("needs /proc to find the server's process")
     port = _free_port()
@@ -80,6 +83,9 @@ def test_a_signal_to_the_command_stops_jupyterlab(tmp_path, signum):
     env.pop(labs.PORT_ENV, None)
     cmd = [sys.executable, "-m", "rx150lab.cli", "lab", "--no-browser",
            "--dir", str(tmp_path / "l"), "--jupyter-port", str(port), "--arm-port", "sim"]
+    if ui == "Notebook":
+        pytest.importorskip("notebook")
+        cmd.append("--classic")
     # its own session, as a terminal would start it; the signal goes to this one process only
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env=env, start_new_session=True)
@@ -89,20 +95,23 @@ def test_a_signal_to_the_command_stops_jupyterlab(tmp_path, signum):
             assert proc.poll() is None, proc.stdout.read()
             assert time.monotonic() < deadline, "JupyterLab did not answer within 120 s"
             time.sleep(0.5)
+        if ui == "Notebook":   # Notebook 7's file browser, which JupyterLab alone lacks
+            assert _answers(port, "/tree")
         server = _server_pid(port)
         assert server is not None and server != proc.pid   # a child, not the command itself
         os.kill(proc.pid, signum)
         status = proc.wait(timeout=60)
         out = proc.stdout.read()
         assert status == (0 if signum == signal.SIGINT else 128 + signum), out
-        assert re.search(rf"JupyterLab on http://localhost:{port} .*the arm: simulated RX150",
+        assert re.search(rf"{ui} on http://localhost:{port} .*the arm: simulated RX150",
                          out), out
         deadline = time.monotonic() + 10
         while _alive(server) and time.monotonic() < deadline:
             time.sleep(0.2)
         assert not _alive(server), f"the JupyterLab server (pid {server}) outlived the command"
         assert not _answers(port)
-        with socket.socket() as s:   # the port is free again
+        with socket.socket() as s:   # nothing listens there any more (TIME_WAIT is fine)
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             s.bind(("127.0.0.1", port))
     finally:
         if proc.poll() is None:
