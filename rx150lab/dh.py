@@ -219,9 +219,10 @@ def fk_symbolic(table: Iterable, tool: object = None, modified: bool = False, si
                 q: Sequence[sympy.Symbol] | None = None) -> sympy.Matrix:
     """Product of the table's link matrices (and the tool transform): base -> end effector.
 
-    With ``simplify`` each entry is trig-simplified, so sums of joint angles appear as a student
-    would write them (cos(q2 + q3), not products of cosines). Display it in a notebook with
-    ``show(T)``.
+    With ``simplify`` each entry is expanded and its products of sines and cosines folded into
+    sums of joint angles, as a student would write them (cos(q2 + q3 + q4), not products of
+    cosines); a full trigsimp runs only on an entry where a sin² or cos² is left, so the RX150's
+    chain takes a fraction of a second. Display it in a notebook with ``show(T)``.
 
     >>> from rx150lab.model import RX150
     >>> T = fk_symbolic(RX150.dh_table, RX150.tool)
