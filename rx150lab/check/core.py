@@ -219,8 +219,8 @@ def describe_exception(exc: BaseException) -> dict:
         return {"ok": False, "kind": "exit", "text": f"called sys.exit({exc.code!r})"}
     if isinstance(exc, MemoryError):
         return {"ok": False, "kind": "memory", "text": "ran out of memory"}
-    try:
-        message = str(exc)
+    try:   # a syntax error's own words, without the grader's name for the cell
+        message = exc.msg if isinstance(exc, SyntaxError) and exc.msg else str(exc)
     except Exception:  # noqa: BLE001 - a student's __str__ that fails
         message = "(its message could not be read)"
     if len(message) > _MESSAGE_CHARS:
@@ -229,11 +229,13 @@ def describe_exception(exc: BaseException) -> dict:
     text = f"{type(exc).__name__}: {message}"
     frames = traceback.extract_tb(exc.__traceback__)
     # the student's own line: the last frame outside the libraries (a notebook cell is
-    # "<cell 3>" or ipykernel's "/tmp/ipykernel_123/456.py"), else the last one; "line 129 of
-    # ping" would send the student into rx150lab's code
-    where = next((f for f in reversed(frames) if not _is_library(f.filename)), None) or \
-        (frames[-1] if frames else None)
-    if where is not None:
+    # "<cell 3>" or ipykernel's "/tmp/ipykernel_123/456.py"), never a library's or the
+    # grader's ("line 90 of ast_parse" would send the student into IPython's code); a syntax
+    # error names its line in the cell itself
+    where = next((f for f in reversed(frames) if not _is_library(f.filename)), None)
+    if isinstance(exc, SyntaxError) and exc.lineno:
+        text += f" (line {exc.lineno})"
+    elif where is not None:
         text += f" (line {where.lineno}" + ("" if where.name == "<module>" else
                                             f" of {where.name}") + ")"
     return {"ok": False, "kind": "error", "text": text, "type": names[0], "types": names,

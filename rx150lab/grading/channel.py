@@ -1,8 +1,10 @@
 """The grader's line of JSON messages to and from a sandbox (one object per line, over pipes).
 
-Only JSON crosses, parsed strictly (no NaN literals, bounded size): the grader never unpickles or
-evaluates anything the sandbox sends. A sandbox can write garbage, or nothing, into its end; the
-grader's side then sees ``ChannelError`` or ``ChannelTimeout`` and grades on.
+Only JSON crosses, parsed strictly and within hard limits (``limits.loads``: size, nesting depth
+and item count measured on the raw bytes before anything is decoded; no NaN literals): the
+grader never unpickles or evaluates anything the sandbox sends. A sandbox can write garbage, or
+nothing, into its end; the grader's side then sees ``ChannelError`` (with the reason) or
+``ChannelTimeout`` and grades on.
 
 >>> r, w = os.pipe()
 >>> Channel(None, w).send({"ev": "ready"}); Channel(r, None).recv(1.0)
@@ -15,6 +17,8 @@ import json
 import os
 import select
 import time
+
+from .limits import JSONRefused, loads
 
 __all__ = ["Channel", "ChannelError", "ChannelClosed", "ChannelTimeout", "MAX_MESSAGE"]
 
@@ -32,10 +36,6 @@ class ChannelClosed(ChannelError):
 
 class ChannelTimeout(Exception):
     """No message arrived in time."""
-
-
-def _no_constants(name):
-    raise ValueError(f"{name} is not plain JSON")
 
 
 class Channel:
@@ -85,9 +85,9 @@ class Channel:
     @staticmethod
     def _parse(line: bytes) -> dict:
         try:
-            message = json.loads(line, parse_constant=_no_constants)
-        except (ValueError, UnicodeDecodeError) as exc:
-            raise ChannelError(f"not a message ({exc})") from None
+            message = loads(line, max_bytes=MAX_MESSAGE, what="the line")
+        except JSONRefused as exc:
+            raise ChannelError(f"not a message: {exc}") from None
         if not isinstance(message, dict):
             raise ChannelError("not a message (not a JSON object)")
         return message

@@ -20,8 +20,8 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .grade import Limits, SubmissionResult, grade_submission
-from .lanes import Lane, error_result, lane_cpus
+from .grade import Limits, SubmissionResult
+from .lanes import Lane, error_result, grade_guarded, lane_cpus
 from .results import read_previous, safe_name, write_grades, write_submission
 from .runner import ForkServer, SandboxUnavailable
 from .suite import Suite, load_suite
@@ -237,7 +237,7 @@ def grade_batch(lab: str | int, submissions: list[str | Path], out: str | Path, 
                 batch.startup_s = server.startup_s
                 batch.landlock = server.landlock
                 _warn_landlock(batch, limits, stream, progress)
-                _run_pool(pending, lambda name, path: grade_submission(
+                _run_pool(pending, lambda name, path: grade_guarded(
                     path, name, suite, limits, server, protect), 1, batch, out, lock, bar)
     finally:
         write_grades(out, batch.results)

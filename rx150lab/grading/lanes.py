@@ -32,11 +32,11 @@ from pathlib import Path
 from ..check import CheckResult
 from ..check.core import failure
 from .channel import Channel, ChannelError, ChannelTimeout
-from .grade import GRADER_FAILED, Limits, SubmissionResult
+from .grade import GRADER_FAILED, Limits, SubmissionResult, grade_submission, worst_case_s
 from .runner import SandboxUnavailable
 from .suite import Suite
 
-__all__ = ["Lane", "lane_cpus", "error_result", "START_TIMEOUT_S"]
+__all__ = ["Lane", "lane_cpus", "error_result", "grade_guarded", "START_TIMEOUT_S"]
 
 #: a lane imports the grader and starts its fork server (about 2-4 s on a loaded machine)
 START_TIMEOUT_S = 120.0
@@ -77,6 +77,16 @@ def error_result(suite: Suite, name: str, path: Path, why: str) -> SubmissionRes
     return SubmissionResult(name, str(path), digest, 0.0, suite.max_score, "error",
                             f"the grader failed: {why}; grade it again (--resume)",
                             [failure(c, GRADER_FAILED) for c in suite.checks])
+
+
+def grade_guarded(path: Path, name: str, suite: Suite, limits: Limits, server,
+                  protect: list[str]) -> SubmissionResult:
+    """``grade_submission``, and an ``error`` row (re-graded by ``--resume``) instead of an
+    exception should the grader itself fail: one row lost, never the batch or the lane."""
+    try:
+        return grade_submission(Path(path), name, suite, limits, server, protect)
+    except Exception as exc:  # noqa: BLE001 - a grader bug costs this row only
+        return error_result(suite, name, Path(path), f"{type(exc).__name__}: {str(exc)[:300]}")
 
 
 class Lane:
@@ -144,8 +154,7 @@ class Lane:
         except OSError:
             self.close()
             raise SandboxUnavailable(f"a grading process ended ({self._ended()})") from None
-        lim = self.limits
-        reply = self._recv(lim.timeout_s + lim.grace_s * (lim.max_restarts + 2) + _MARGIN_S)
+        reply = self._recv(worst_case_s(self.suite, self.limits) + _MARGIN_S)
         try:
             return _result_from_plain(reply.get("result"))
         except (TypeError, ValueError) as exc:
@@ -217,7 +226,6 @@ def main(fd: int) -> None:
         setup = channel.recv(START_TIMEOUT_S)
         if setup.get("cpu") is not None:
             os.sched_setaffinity(0, {int(setup["cpu"])})   # before any thread or fork
-        from .grade import grade_submission
         from .runner import ForkServer
         from .suite import load_suite
 
@@ -237,8 +245,8 @@ def main(fd: int) -> None:
                 job = channel.recv()
             except ChannelError:
                 return   # the grader closed its end: the batch is over
-            result = grade_submission(Path(job["path"]), job["name"], suite, limits, server,
-                                      setup["protect"])
+            result = grade_guarded(Path(job["path"]), job["name"], suite, limits, server,
+                                   setup["protect"])
             channel.send({"result": _result_to_plain(result)})
     finally:
         server.close()

@@ -12,14 +12,17 @@ the sandbox only ever receives the code cells' source text.
 from __future__ import annotations
 
 import ast
-import json
 import re
 
-__all__ = ["code_cells", "NotebookInvalid", "MAX_NOTEBOOK_BYTES", "demo_cells",
+from .limits import JSONRefused, loads
+
+__all__ = ["code_cells", "notebook_cells", "NotebookInvalid", "MAX_NOTEBOOK_BYTES", "demo_cells",
            "PUBLIC_CHECK_CELL"]
 
 #: larger than any honest notebook with cleared outputs (and a bound on what we parse)
 MAX_NOTEBOOK_BYTES = 50 * 2**20
+#: the most JSON items a notebook may hold (cells, lines, outputs)
+MAX_NOTEBOOK_ITEMS = 10_000_000
 
 
 class NotebookInvalid(ValueError):
@@ -28,6 +31,13 @@ class NotebookInvalid(ValueError):
 
 def code_cells(data: bytes) -> list[str]:
     """The source of every code cell, in order; ``NotebookInvalid`` for anything else."""
+    return [source for _, source in notebook_cells(data)]
+
+
+def notebook_cells(data: bytes) -> list[tuple[int, str]]:
+    """(number, source) of every code cell, in order, numbered as a student finds the cell in
+    JupyterLab: from the top, every cell (markdown too) counted from 1; ``NotebookInvalid``
+    for anything that is not a notebook."""
     if len(data) > MAX_NOTEBOOK_BYTES:
         raise NotebookInvalid(f"the file is {len(data) / 2**20:.0f} MiB; a notebook with its "
                               f"outputs cleared is far smaller (the limit is "
@@ -37,12 +47,13 @@ def code_cells(data: bytes) -> list[str]:
     except UnicodeDecodeError:
         raise NotebookInvalid("the file is not text (is it a notebook saved as .ipynb?)") \
             from None
-    try:
-        raw = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise NotebookInvalid(f"the file is not valid JSON (line {exc.lineno}, column "
-                              f"{exc.colno}: {exc.msg}); it may be damaged or not a notebook. "
-                              f"Re-download it from JupyterLab (File > Download)") from None
+    try:   # bounded: a file nested 200000 deep is refused, not a RecursionError
+        raw = loads(text, max_bytes=MAX_NOTEBOOK_BYTES, max_items=MAX_NOTEBOOK_ITEMS,
+                    what="the file")
+    except JSONRefused as exc:
+        raise NotebookInvalid(f"the file is not valid JSON ({str(exc).removeprefix('the file ')}"
+                              f"); it may be damaged or not a notebook. Re-download it from "
+                              f"JupyterLab (File > Download)") from None
     older = isinstance(raw, dict) and isinstance(raw.get("worksheets"), list)  # format 3
     if not isinstance(raw, dict) or not (isinstance(raw.get("cells"), list) or older):
         raise NotebookInvalid("the file is JSON but not a Jupyter notebook (it has no cells)")
@@ -61,7 +72,7 @@ def code_cells(data: bytes) -> list[str]:
     if not isinstance(found, list):
         raise NotebookInvalid("the file is JSON but not a Jupyter notebook (it has no cells)")
     cells = []
-    for cell in found:
+    for number, cell in enumerate(found, 1):
         if not isinstance(cell, dict):
             raise NotebookInvalid("a cell of the notebook is not a JSON object: the file was "
                                   "damaged, or is not a Jupyter notebook")
@@ -72,7 +83,7 @@ def code_cells(data: bytes) -> list[str]:
             source = "".join(source)
         if not isinstance(source, str):
             raise NotebookInvalid("a code cell's source is not text")
-        cells.append(source)
+        cells.append((number, source))
     return cells
 
 

@@ -17,16 +17,20 @@ import io
 import json
 import os
 import re
+import stat
 import tempfile
 from pathlib import Path
 
 from ..check import CheckResult
 from .grade import STATUSES, SubmissionResult
+from .limits import loads
 
 __all__ = ["atomic_write", "results_json", "feedback_markdown", "write_submission",
            "read_previous", "write_grades", "safe_name", "CSV_FIELDS"]
 
 CSV_FIELDS = ["submission", "score", "max_score", "status", "message"]
+#: a results.json larger than this was not written by the grader (it is graded again)
+MAX_RESULTS_BYTES = 16 * 2**20
 
 
 def atomic_write(path: str | Path, text: str) -> None:
@@ -118,9 +122,15 @@ def write_submission(out: Path, result: SubmissionResult, lab: str, fingerprint:
 
 def read_previous(out: Path, name: str, sha256: str, fingerprint: str
                   ) -> SubmissionResult | None:
-    """The result a previous run wrote for this exact file and suite, or None."""
+    """The result a previous run wrote for this exact file and suite, or None: a file that is
+    missing, not a regular file, too large, too deep, damaged or of another shape is None too
+    (that submission is graded again), never an error."""
+    path = out / name / "results.json"
     try:
-        data = json.loads((out / name / "results.json").read_text(encoding="utf-8"))
+        info = os.stat(path, follow_symlinks=False)
+        if not stat.S_ISREG(info.st_mode) or info.st_size > MAX_RESULTS_BYTES:
+            return None   # a fifo would block, a link could point anywhere
+        data = loads(path.read_bytes(), max_bytes=MAX_RESULTS_BYTES, what="results.json")
         ours = data["extra_data"]["rx150lab"]
         if ours["sha256"] != sha256 or ours["suite"] != fingerprint or ours["status"] == "error":
             return None
@@ -130,7 +140,7 @@ def read_previous(out: Path, name: str, sha256: str, fingerprint: str
         return SubmissionResult(name, "", sha256, float(data["score"]), float(ours["max_score"]),
                                 str(ours["status"]), str(ours["message"]), results,
                                 float(data.get("execution_time", 0.0)), int(ours["landlock"]))
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, AttributeError, OverflowError):
         return None
 
 

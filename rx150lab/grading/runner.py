@@ -21,6 +21,7 @@ import threading
 import time
 
 from .channel import Channel, ChannelClosed, ChannelError, ChannelTimeout
+from .limits import JSONRefused, loads
 
 __all__ = ["ForkServer", "Sandbox", "SandboxUnavailable"]
 
@@ -51,8 +52,8 @@ class ForkServer:
         self._sock = parent
         parent.settimeout(start_timeout)
         try:
-            hello = json.loads(parent.recv(1 << 16) or b"null")
-        except (OSError, ValueError):
+            hello = loads(parent.recv(1 << 16) or b"null", what="the fork server's hello")
+        except (OSError, JSONRefused):
             hello = None
         if not isinstance(hello, dict) or not hello.get("ready"):
             err = self.proc.stderr.read(4000).decode(errors="replace") if self.proc.stderr else ""
@@ -73,8 +74,9 @@ class ForkServer:
                 try:
                     socket.send_fds(self._sock, [json.dumps(job).encode()],
                                     [req_r, resp_w, st_w])
-                    answer = json.loads(self._sock.recv(1 << 16) or b"null")
-                except (OSError, ValueError) as exc:
+                    answer = loads(self._sock.recv(1 << 16) or b"null",
+                                   what="the fork server's answer")
+                except (OSError, JSONRefused) as exc:
                     raise SandboxUnavailable(f"the grader's fork server stopped: {exc}") from None
         finally:
             for fd in (req_r, resp_w, st_w):
@@ -121,6 +123,8 @@ class Sandbox:
         except (AttributeError, OSError):
             self._pidfd = None
         self.worker = None
+        self.noise = 0          # lines on the reply pipe that were not messages
+        self.noise_reason = ""  # why the last of them was refused
         try:
             first = status.recv(30.0)
             self.worker = first.get("worker")
@@ -195,15 +199,22 @@ class Sandbox:
 
 def recv_until(sandbox: Sandbox, timeout: float):
     """The next message, or "timeout" / "closed". Lines that are not messages (junk the
-    notebook wrote into the channel) are skipped; a flood of them counts as closed."""
+    notebook wrote into the channel: too long, too deep, not JSON) are skipped and counted in
+    ``sandbox.noise``, the last one's reason in ``sandbox.noise_reason``; a flood of them
+    counts as closed."""
     deadline = time.monotonic() + max(0.0, timeout)
     for _ in range(100_000):
         try:
             return sandbox.replies.recv(max(0.0, deadline - time.monotonic()))
         except ChannelTimeout:
             return "timeout"
-        except ChannelClosed:
+        except ChannelClosed as exc:
+            if str(exc).startswith("a message longer"):
+                sandbox.noise += 1
+                sandbox.noise_reason = str(exc)
             return "closed"
-        except ChannelError:
+        except ChannelError as exc:
+            sandbox.noise += 1
+            sandbox.noise_reason = str(exc)
             continue
     return "closed"

@@ -27,6 +27,8 @@ __all__ = ["supervise", "kill_descendants", "python_paths"]
 
 #: what print() output of one submission is kept (the rest is counted and dropped)
 KEEP_OUTPUT = 64 * 1024
+#: the real clock, taken before the submission's clock (fasttime) replaces time.monotonic
+_real_monotonic = time.monotonic
 
 
 # --- the supervisor (trusted; runs no student code) ----------------------------------------
@@ -377,11 +379,22 @@ def _worker(job: dict, req_fd: int, resp_fd: int) -> None:
     sys.stdout = sys.stderr = _Capped(output)
     alarm = _Alarm()
     replies.send({"ev": "started", "landlock": abi, "pid": os.getpid()})
-    limit = run.get("cell_timeout")
+    from .limits import cell_limit
+
+    # the cells' own budget, then the late pool (rx150lab.grading.grade), on the real clock
+    t0 = _real_monotonic()
+    main, late = float(run.get("cells_left", 1e9)), float(run.get("late_left", 0.0))
     for i, source in enumerate(run["cells"]):
         if i in run.get("skip", ()):
             continue
-        replies.send({"ev": "cell", "i": i})
+        used = _real_monotonic() - t0
+        limit, is_late = cell_limit(max(0.0, main - used), late - max(0.0, used - main),
+                                    float(run.get("cell_timeout") or 60.0))
+        if limit <= 0:
+            replies.send({"ev": "cell_done", "i": i,
+                          "error": {"kind": "no_time", "text": "not run: no time was left"}})
+            continue
+        replies.send({"ev": "cell", "i": i, "late": is_late})
         error = None
         try:
             alarm.arm(limit)
@@ -395,7 +408,7 @@ def _worker(job: dict, req_fd: int, resp_fd: int) -> None:
             error = _describe(exc, limit, memory)
         replies.send({"ev": "cell_done", "i": i, "error": error})
     replies.send({"ev": "ready", "output_dropped": output[2]})
-    _serve(shell.user_ns, requests, replies, alarm, memory)
+    _serve(shell.user_ns, requests, replies, alarm, memory, run.get("libraries") or {})
 
 
 def _shell():
@@ -419,8 +432,10 @@ def _shell():
 
 
 def _serve(namespace: dict, requests: Channel, replies: Channel, alarm: _Alarm,
-           memory: int | None) -> None:
+           memory: int | None, libraries: dict) -> None:
     from rx150lab.check.plain import PlainDataError, from_plain, to_plain
+
+    from .library_answers import probe
 
     while True:
         try:
@@ -444,8 +459,13 @@ def _serve(namespace: dict, requests: Channel, replies: Channel, alarm: _Alarm,
                 kwargs = from_plain(request.get("kwargs", {}))
                 alarm.arm(limit)
                 value = fn(*args, **kwargs)
+                # a library answer handed back (library_answers), probed within the call's time
+                found = probe(fn, value, libraries[name], namespace) if libraries.get(name) \
+                    else None
                 alarm.arm(None)
                 reply.update(ok=True, value=to_plain(value))
+                if found:
+                    reply["library"] = found
             except PlainDataError as exc:
                 alarm.arm(None)
                 reply.update(ok=False, kind="unplain", text=f"returned a value that cannot be "

@@ -16,7 +16,10 @@ For lab NN the suite is, in this order:
      real clock (by default a submission's sleeps take no time: ``fasttime``), and
      ``DEMO_CELLS = [regex, ...]``: cells that only demonstrate (an expensive plot or
      symbolic derivation) and need not run while grading (``notebook.demo_cells`` says which
-     of them may safely be left out: never one that defines a function or feeds one).
+     of them may safely be left out: never one that defines a function or feeds one);
+   - optionally ``LIBRARY_ANSWERS = {"function": ["module:attribute", ...]}``: the library
+     objects that are that exercise's answer, which earn no points when the function hands
+     them back (``library_answers``). The public module may define it too; both are merged.
 
 Check names must be unique within a suite: they are the rows of the feedback and of
 Gradescope's test list.
@@ -39,6 +42,7 @@ import numpy as np
 
 from ..check import Check
 from ..check.tasks import TaskCheck
+from . import library_answers as _library
 
 __all__ = ["Suite", "load_suite", "default_checks_dir", "SuiteError"]
 
@@ -55,6 +59,7 @@ class Suite:
     fingerprint: str              # changes when any check's definition changes
     real_time: bool = False       # True: the submission's sleeps take real time
     demo_cells: tuple = ()        # regexes of cells left out while grading (DEMO_CELLS)
+    library_answers: dict = dataclasses.field(default_factory=dict)  # LIBRARY_ANSWERS
 
     @property
     def max_score(self) -> float:
@@ -184,13 +189,23 @@ def load_suite(lab: str | int, checks_dir: str | Path | None = None) -> Suite:
                 raise SuiteError(f"{source}: DEMO_CELLS holds {pattern!r}, not a regular "
                                  f"expression ({exc})") from None
         demo_cells = tuple(demo)
+    try:
+        module = importlib.import_module(f"rx150lab.check.lab{lab}")
+    except ModuleNotFoundError as exc:
+        if exc.name != f"rx150lab.check.lab{lab}":
+            raise
+        module = None
+    answers: dict = {}
+    for where, source_module in ((f"rx150lab.check.lab{lab}", module), (source, private)):
+        option = getattr(source_module, "LIBRARY_ANSWERS", None) if source_module else None
+        if option is not None:
+            try:
+                for function, targets in _library.parse_option(option, where).items():
+                    answers[function] = tuple(dict.fromkeys((*answers.get(function, ()),
+                                                             *targets)))
+            except ValueError as exc:
+                raise SuiteError(str(exc)) from None
     if include_public:
-        try:
-            module = importlib.import_module(f"rx150lab.check.lab{lab}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"rx150lab.check.lab{lab}":
-                raise
-            module = None
         for c in getattr(module, "CHECKS", []) if module else []:
             if c.visibility == "visible":
                 if c.name in public_points:
@@ -215,6 +230,7 @@ def load_suite(lab: str | int, checks_dir: str | Path | None = None) -> Suite:
     if clashes:
         raise SuiteError(f"lab {lab}: check names must be unique, these repeat: "
                          f"{', '.join(clashes)}")
-    options = hashlib.sha256(repr((real_time, demo_cells)).encode()).hexdigest()[:4]
+    options = hashlib.sha256(repr((real_time, demo_cells, sorted(answers.items())))
+                             .encode()).hexdigest()[:4]
     return Suite(lab, tuple(checks), source, f"{_fingerprint(checks)}-{options}", real_time,
-                 demo_cells)
+                 demo_cells, answers)
