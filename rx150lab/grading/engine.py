@@ -10,6 +10,7 @@ results match the file's content hash and the suite.
 from __future__ import annotations
 
 import hashlib
+import os
 import queue
 import statistics
 import sys
@@ -22,6 +23,7 @@ from pathlib import Path
 
 from .grade import Limits, SubmissionResult
 from .lanes import Lane, error_result, grade_guarded, lane_cpus
+from .preflight import output_problem, sandbox_user_problem
 from .results import read_previous, safe_name, write_grades, write_submission
 from .runner import ForkServer, SandboxUnavailable
 from .suite import Suite, load_suite
@@ -196,6 +198,21 @@ def _grade_in_lanes(pending, suite: Suite, checks_dir, limits: Limits, protect: 
             lane.close()
 
 
+def _preflight(limits: Limits, out: Path) -> None:
+    """Every option usable before the first submission (``preflight``), or ``ValueError`` with
+    the fix: never a class of zeros."""
+    problem = output_problem(out)
+    if problem is None and limits.sandbox_user:
+        if os.geteuid() != 0:
+            problem = (f"--sandbox-user {limits.sandbox_user} needs the grader to run as root "
+                       f"(it is running as uid {os.geteuid()}, and student code runs as that "
+                       f"user); run it as root, or leave the option out")
+        else:
+            problem = sandbox_user_problem(limits.sandbox_user)
+    if problem is not None:
+        raise ValueError(problem)
+
+
 def grade_batch(lab: str | int, submissions: list[str | Path], out: str | Path, *,
                 jobs: int = 1, resume: bool = False, checks_dir: str | Path | None = None,
                 limits: Limits | None = None, progress: bool = True, stream=None) -> Batch:
@@ -205,7 +222,7 @@ def grade_batch(lab: str | int, submissions: list[str | Path], out: str | Path, 
     suite = load_suite(lab, checks_dir)
     todo = collect_submissions(submissions)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    _preflight(limits, out)
     batch = Batch(suite)
     t0 = time.monotonic()
     bar = Progress(len(todo), stream, progress)

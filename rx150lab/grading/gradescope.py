@@ -127,21 +127,21 @@ def build_zip(path: str | Path, suite: Suite, checks_dir: str | Path | None = No
 
 
 def _sandbox_user() -> tuple[str | None, str]:
-    """The user to run student code as, and a note for the log."""
+    """The user to run student code as, and a note for the log (``preflight``: the same check
+    ``rx150lab grade --sandbox-user`` makes)."""
     if os.geteuid() != 0:
         return None, "running as a non-root user: student code runs as this user"
     import pwd
+
+    from .preflight import sandbox_user_problem
 
     try:
         entry = pwd.getpwnam(SANDBOX_USER)
     except KeyError:
         return None, f"no user {SANDBOX_USER!r}: student code runs as root without capabilities"
-    for p in {os.path.realpath(sys.executable), os.path.realpath(sys.prefix)}:
-        probe = Path(p)
-        for parent in [probe, *probe.parents]:
-            if parent.exists() and not (parent.stat().st_mode & stat.S_IXOTH):
-                return None, (f"{parent} is closed to other users, so {SANDBOX_USER!r} cannot "
-                              f"run Python: student code runs as root without capabilities")
+    problem = sandbox_user_problem(SANDBOX_USER)
+    if problem is not None:
+        return None, f"{problem}; student code runs as root without capabilities"
     return entry.pw_name, f"student code runs as {entry.pw_name!r} (uid {entry.pw_uid})"
 
 
