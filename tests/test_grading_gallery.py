@@ -113,7 +113,8 @@ def test_no_case_scores_more_than_its_honest_answers(graded, name):
 
 def test_limits_are_reported_in_words_a_student_understands(graded):
     rows = graded["rows"]
-    assert "timed out after 3 s in code cell 2 ('while True:')" in rows["infinite_loop_cell"][
+    # cells numbered as JupyterLab shows them: every cell counted from the top
+    assert "timed out after 3 s in cell 3 ('while True:')" in rows["infinite_loop_cell"][
         "message"]
     assert "timed out after 2 s in checks rot2 of 90 degrees" in rows[
         "infinite_loop_stubborn"]["message"]

@@ -174,7 +174,7 @@ def test_release_then_check(course, capsys):
     sol, labs = course
     assert _run("--solutions", str(sol), "--labs", str(labs), "--no-verify") == 0
     assert sorted(p.name for p in labs.iterdir()) == ["98_other.ipynb", "99_demo.ipynb"]
-    assert _run("--solutions", str(sol), "--labs", str(labs), "--check") == 0
+    assert _run("--solutions", str(sol), "--labs", str(labs), "--check", "--no-verify") == 0
     assert "labs in sync" in capsys.readouterr().out
     # run again: nothing changes
     before = (labs / "99_demo.ipynb").stat().st_mtime_ns
@@ -191,7 +191,7 @@ def test_check_names_what_differs(course, capsys):
     (labs / "98_other.ipynb").unlink()
     (labs / "97_stale.ipynb").write_text("{}")
     capsys.readouterr()
-    assert _run("--solutions", str(sol), "--labs", str(labs), "--check") == 1
+    assert _run("--solutions", str(sol), "--labs", str(labs), "--check", "--no-verify") == 1
     err = capsys.readouterr().err
     assert "99_demo.ipynb: differs" in err and "98_other.ipynb: missing" in err
     assert "97_stale.ipynb: has no master" in err and "Traceback" not in err
@@ -222,11 +222,11 @@ def test_masters_stored_with_outputs_are_refused_unless_cleared(course, capsys):
     (sol / "99_demo.ipynb").write_text(nbformat.writes(_master()))   # with its outputs
     assert _run("--solutions", str(sol), "--labs", str(labs), "--no-verify") == 1
     assert "stored with outputs (cells 2)" in capsys.readouterr().err
-    assert _run("--solutions", str(sol), "--labs", str(labs), "--check") == 1
+    assert _run("--solutions", str(sol), "--labs", str(labs), "--check", "--no-verify") == 1
     assert _run("--solutions", str(sol), "--labs", str(labs), "--no-verify",
                 "--clear-solutions") == 0
     assert release.stored_outputs(nbformat.read(sol / "99_demo.ipynb", as_version=4)) == []
-    assert _run("--solutions", str(sol), "--labs", str(labs), "--check") == 0
+    assert _run("--solutions", str(sol), "--labs", str(labs), "--check", "--no-verify") == 0
 
 
 def test_only_some_labs(course, capsys):

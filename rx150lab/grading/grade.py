@@ -170,6 +170,7 @@ class _Run:
         self.cells_used = 0.0          # real time the cells have taken, every run together
         self.late_from: int | None = None    # the first cell that ran on the late pool
         self.unrun: set[int] = set()   # cells not run at all: no time was left
+        self.cell_limits: dict[int, float] = {}   # the limit each cell ran with, s
 
     def flag(self, status: str, problem: str | None = None, check: str | None = None) -> None:
         """Raise the status to ``status``; note ``problem`` (once), in ``check`` if given."""
@@ -318,6 +319,7 @@ def _execute(box: Sandbox, run: _Run) -> str:
                 limit, is_late = cell_limit(max(0.0, main - used),
                                             late - max(0.0, used - main), lim.cell_timeout_s)
                 current, started = i, time.monotonic()
+                run.cell_limits[i] = limit
                 if is_late and run.late_from is None:
                     run.late_from = i
             elif event == "cell_done" and isinstance(i, int) and 0 <= i < len(run.cells):
@@ -435,7 +437,8 @@ def _summarise_cells(run: _Run) -> None:
     for i, error in sorted(run.cell_errors.items()):
         kind, text = error["kind"], error["text"]
         if kind == "timeout":
-            run.flag("timeout", f"{run.cell_name(i)} {text or 'took too long'} and was stopped")
+            limit = run.cell_limits.get(i, run.limits.cell_timeout_s)
+            run.flag("timeout", f"timed out after {limit:g} s in {run.cell_name(i)}")
         elif kind == "memory":
             run.flag("memory", f"ran out of memory ({_gib(run.limits.memory_bytes)}) in "
                                f"{run.cell_name(i)}")

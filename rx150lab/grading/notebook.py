@@ -16,8 +16,8 @@ import re
 
 from .limits import JSONRefused, loads
 
-__all__ = ["code_cells", "notebook_cells", "NotebookInvalid", "MAX_NOTEBOOK_BYTES", "demo_cells",
-           "PUBLIC_CHECK_CELL"]
+__all__ = ["code_cells", "notebook_cells", "parse_cell", "NotebookInvalid", "MAX_NOTEBOOK_BYTES",
+           "demo_cells", "PUBLIC_CHECK_CELL"]
 
 #: larger than any honest notebook with cleared outputs (and a bound on what we parse)
 MAX_NOTEBOOK_BYTES = 50 * 2**20
@@ -98,7 +98,9 @@ def _names(tree: ast.AST, ctx: type) -> set[str]:
     return found
 
 
-def _parsed(source: str) -> ast.Module | None:
+def parse_cell(source: str) -> ast.Module | None:
+    """A code cell as Python (IPython's magics turned into calls), or None when it does not
+    parse."""
     try:
         from IPython.core.inputtransformer2 import TransformerManager
 
@@ -204,7 +206,7 @@ def demo_cells(cells: list[str], patterns: tuple[str, ...] | list[str]) -> set[i
     if not patterns:
         return set()
     compiled = [re.compile(p) for p in patterns]
-    trees = [_parsed(c) for c in cells]
+    trees = [parse_cell(c) for c in cells]
     if any(t is None for t in trees):
         return set()   # a cell that does not parse might hide anything: run them all
     left_out = {i for i, c in enumerate(cells) if any(p.search(c) for p in compiled)

@@ -235,7 +235,7 @@ def clean_notebook(nb, name: str = "notebook"):
                                                                                  "python")}
     for i, cell in enumerate(nb.cells):
         if not cell.get("id"):
-            cell["id"] = hashlib.sha1(f"{name}:{i}".encode()).hexdigest()[:12]
+            cell["id"] = _stable_id(name, i)
         for key in _VOLATILE_CELL_KEYS:
             cell.metadata.pop(key, None)
         if cell.cell_type == "code":
@@ -282,20 +282,42 @@ def release_notebook(nb, name: str):
     return out
 
 
+def _stable_id(name: str, i: int) -> str:
+    """A cell's id from the notebook's file name and the cell's position: the same every
+    release (nbformat would give a cell without one a random id each time it reads it)."""
+    return hashlib.sha1(f"{Path(name).name}:{i}".encode()).hexdigest()[:12]
+
+
+def _parse_notebook(text: str, name: str):
+    """A notebook from its JSON text, every cell without an id given a stable one first."""
+    import json
+
+    try:
+        raw = json.loads(text)
+    except ValueError as exc:
+        raise ReleaseError(f"{name}: cannot be read as a notebook ({exc}).") from None
+    if isinstance(raw, dict) and isinstance(raw.get("cells"), list):
+        for i, cell in enumerate(raw["cells"]):
+            if isinstance(cell, dict) and not cell.get("id"):
+                cell["id"] = _stable_id(name, i)
+        text = json.dumps(raw)
+    try:
+        return _nbformat().reads(text, as_version=4)
+    except ValueError as exc:
+        raise ReleaseError(f"{name}: cannot be read as a notebook ({exc}).") from None
+
+
 def _read(path: Path):
     try:
-        return _nbformat().reads(path.read_text(encoding="utf-8"), as_version=4)
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
         raise ReleaseError(f"{path}: cannot be read as a notebook ({exc}).") from None
+    return _parse_notebook(text, str(path))
 
 
 def release_text(text: str, name: str) -> str:
     """Master notebook JSON -> the student notebook's JSON."""
-    try:
-        nb = _nbformat().reads(text, as_version=4)
-    except ValueError as exc:
-        raise ReleaseError(f"{name}: cannot be read as a notebook ({exc}).") from None
-    return notebook_text(release_notebook(nb, name))
+    return notebook_text(release_notebook(_parse_notebook(text, name), name))
 
 
 # --------------------------------------------------------------------------- the folders
@@ -437,9 +459,12 @@ def execute_masters(paths: Sequence[Path]) -> list[str]:
 def grade_masters(paths: Sequence[Path], checks_dir: str | Path | None = None) -> list[str]:
     """Grade each master as a submission of its lab (``NN`` from its name): the lab's whole
     suite, public and hidden checks (``--checks DIR`` or the source tree's ``grading/``), in the
-    grader's sandbox; the problems found, one entry each (empty: every master earned full
-    marks and every cell ran). An entry names the master, its score, and each check it failed
-    with the check's message."""
+    grader's sandbox, and then the blank it releases (``gate.grade_blank``: it must earn
+    nothing but the checks of cells marked ``### GIVEN``); the problems found, one entry each
+    (empty: every master earned full marks, every cell ran, and no blank earns a point it
+    should not). An entry names the master, its score, and each check it failed with the
+    check's message, or each check its blank passes with the cell that makes it pass."""
+    from .gate import grade_blank
     from .grade import Limits, grade_submission
     from .runner import ForkServer
     from .suite import SuiteError, load_suite
@@ -459,10 +484,15 @@ def grade_masters(paths: Sequence[Path], checks_dir: str | Path | None = None) -
             result = grade_submission(path, path.stem, suite, Limits(), server, protect)
             failed = [r for r in result.results if not r.passed]
             hidden = sum(c.visibility != "visible" for c in suite.checks)
+            blank = notebook_text(release_notebook(_read(path), path.name))
+            leak = grade_blank(f"{path}", path.name, blank, suite, server, protect)
+            if leak:
+                problems.append(leak)
             if not failed and result.status == "graded" and not result.message:
                 print(f"  {path.name}: full marks in the grader, {result.score:g}/"
                       f"{result.max_score:g} ({len(suite.checks)} checks, {hidden} of them "
-                      f"hidden; {result.execution_time:.1f} s)")
+                      f"hidden; {result.execution_time:.1f} s)" +
+                      ("" if leak else "; its released blank earns nothing it should not"))
                 continue
             lines = [f"{path}: {result.score:g}/{result.max_score:g} in the grader "
                      f"({result.status}{': ' + result.message if result.message else ''})"]
@@ -499,7 +529,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="release only these labs (e.g. 01 02); default: every master")
     parser.add_argument("--check", action="store_true",
                         help="write nothing; exit 1 and name the files if labs/ is not what "
-                             "solutions/ releases")
+                             "solutions/ releases, or the gate fails (with --no-verify: the "
+                             "bytes only)")
     parser.add_argument("--solutions", type=Path, default=None, metavar="DIR",
                         help="the master notebooks (default: ./solutions, or the course "
                              "checkout's)")
@@ -530,8 +561,13 @@ def run(args: argparse.Namespace) -> int:
                       file=sys.stderr)
                 return 1
             problems = check_in_sync(solutions, labs)
+            if not args.no_verify:   # the gate too: in sync is not enough, it must be right
+                print(f"checking {len(masters(solutions))} master notebook(s) and their "
+                      f"blanks in the grader, and the masters in a Jupyter kernel ...")
+                problems += verify_masters(masters(solutions), getattr(args, "checks", None))
             if problems:
-                print("rx150lab release --check: labs/ is out of date:", file=sys.stderr)
+                print("rx150lab release --check: labs/ is out of date or does not pass the "
+                      "gate:", file=sys.stderr)
                 for p in problems:
                     print(f"  {p}", file=sys.stderr)
                 print("Run `rx150lab release` to regenerate labs/ from solutions/.",
