@@ -484,11 +484,15 @@ def grade_masters(paths: Sequence[Path], checks_dir: str | Path | None = None) -
             result = grade_submission(path, path.stem, suite, Limits(), server, protect)
             failed = [r for r in result.results if not r.passed]
             hidden = sum(c.visibility != "visible" for c in suite.checks)
-            blank = notebook_text(release_notebook(_read(path), path.name))
-            leak = grade_blank(f"{path}", path.name, blank, suite, server, protect)
-            if leak:
-                problems.append(leak)
             if not failed and result.status == "graded" and not result.message:
+                # a master with full marks: then its blank must earn nothing it should not
+                try:
+                    blank = notebook_text(release_notebook(_read(path), path.name))
+                    leak = grade_blank(f"{path}", path.name, blank, suite, server, protect)
+                except ReleaseError as exc:
+                    leak = str(exc)
+                if leak:
+                    problems.append(leak)
                 print(f"  {path.name}: full marks in the grader, {result.score:g}/"
                       f"{result.max_score:g} ({len(suite.checks)} checks, {hidden} of them "
                       f"hidden; {result.execution_time:.1f} s)" +
