@@ -22,7 +22,7 @@ import tempfile
 from pathlib import Path
 
 from ..check import CheckResult
-from .grade import STATUSES, SubmissionResult
+from .grade import CELL_NUMBERING, STATUSES, SubmissionResult
 from .limits import loads
 
 __all__ = ["atomic_write", "results_json", "feedback_markdown", "write_submission",
@@ -94,6 +94,8 @@ def feedback_markdown(result: SubmissionResult, lab: str) -> str:
     lines.append(f"Status: **{result.status}** ({STATUSES.get(result.status, '')}).")
     if result.message:
         lines += ["", _md(result.message)]
+        if "cell " in result.message:
+            lines += ["", f"(In these messages {CELL_NUMBERING}.)"]
     lines += ["", "| check | points | result |", "|---|---|---|"]
     for r in result.results:
         shown = r.message if r.visibility == "visible" else ("passed" if r.passed else
