@@ -505,3 +505,23 @@ def test_cells_are_numbered_as_jupyterlab_shows_them_and_errors_carry_no_grader_
     assert "cell 5 ('x = {}') raised KeyError: 'missing' (line 2)" in message
     for noise in ("ast_parse", "code cell", "interactiveshell", "sandbox.py", "<ipython"):
         assert noise not in message, message
+
+
+@pytest.mark.parametrize("reply", [
+    {"ok": True, "value": {"__ndarray__": [1], "dtype": "object", "shape": [1]}},
+    {"ok": True, "value": {"__ndarray__": [1], "dtype": "float64", "shape": [10**9]}},
+    {"ok": False, "kind": ["x"], "text": {"a": 1}},
+    {"ok": True, "value": [[[[]]]], "library": "junk"},
+    {"ok": True, "value": 0.0, "library": {"target": "rx150lab.kinematics:fk", "rule": "is"}},
+])
+def test_a_reply_of_any_shape_fails_its_own_check_with_a_reason(reply):
+    from rx150lab.grading.grade import Limits, Submission, _judge_reply, _Run
+    from rx150lab.grading.suite import load_suite
+
+    suite = load_suite("99", DATA / "checks")
+    run = _Run(suite, Submission(Path("x.ipynb"), "", ["x = 1"], [1]), Limits())
+    check = suite.checks[0]   # ticks_to_degrees of 2048 is 0, which the last reply returns
+    result = _judge_reply(check, reply, run, None)
+    assert result.name == check.name
+    # lab 99 forbids no library answer: a reply that claims one counts for nothing
+    assert result.passed == (reply.get("value") == 0.0), result.message

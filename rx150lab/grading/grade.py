@@ -394,6 +394,16 @@ def _with_noise(result: CheckResult, box: Sandbox, before: int) -> CheckResult:
 
 
 def _judge_reply(check, reply: dict, run: _Run, ws: _Workspace) -> CheckResult:
+    """The verdict on one call's reply (``_verdict_on``); a reply of a shape nothing expected
+    fails this check only, with the reason."""
+    try:
+        return _verdict_on(check, reply, run, ws)
+    except Exception as exc:  # noqa: BLE001 - whatever the sandbox sent: this check fails
+        return failure(check, f"{describe_call(check)}: the reply could not be judged "
+                              f"({type(exc).__name__}: {str(exc)[:200]}).")
+
+
+def _verdict_on(check, reply: dict, run: _Run, ws: _Workspace) -> CheckResult:
     """The verdict on one call's reply (``rx150lab.check.verdict``, as in the notebook), with
     the grader's words where they differ, the submission's status raised on a limit, and no
     points for an answer the exercise asks the student to derive (``library_answers``)."""
@@ -417,11 +427,7 @@ def _judge_reply(check, reply: dict, run: _Run, ws: _Workspace) -> CheckResult:
         run.flag("timeout", f"timed out after {check.timeout_s:g} s", check.name)
     elif kind == "memory":
         run.flag("memory", f"ran out of memory ({_gib(run.limits.memory_bytes)})", check.name)
-    try:
-        return verdict(check, reply)
-    except Exception as exc:  # noqa: BLE001 - a reply of an odd shape fails this check only
-        return failure(check, f"{describe_call(check)}: the reply could not be judged "
-                              f"({type(exc).__name__}: {str(exc)[:200]}).")
+    return verdict(check, reply)
 
 
 def _summarise_cells(run: _Run) -> None:
