@@ -288,7 +288,7 @@ def _execute(box: Sandbox, run: _Run) -> str:
                      "cell_timeout": lim.cell_timeout_s, "cells_left": main, "late_left": late,
                      "late_cell": LATE_CELL_S, "libraries": library_answers.probes(run.suite)}):
         return "died"
-    current, limit, started = None, 0.0, t0
+    current, limit, started, begun = None, 0.0, t0, t0
     try:
         while True:
             if current is None:
@@ -314,8 +314,9 @@ def _execute(box: Sandbox, run: _Run) -> str:
             i = message.get("i")
             if event == "started":
                 run.landlock = int(message.get("landlock") or 0)
+                begun = time.monotonic()   # the worker starts its budget's clock here too
             elif event == "cell" and isinstance(i, int) and 0 <= i < len(run.cells):
-                used = time.monotonic() - t0
+                used = time.monotonic() - begun
                 limit, is_late = cell_limit(max(0.0, main - used),
                                             late - max(0.0, used - main), lim.cell_timeout_s)
                 current, started = i, time.monotonic()
