@@ -525,3 +525,20 @@ def test_a_reply_of_any_shape_fails_its_own_check_with_a_reason(reply):
     assert result.name == check.name
     # lab 99 forbids no library answer: a reply that claims one counts for nothing
     assert result.passed == (reply.get("value") == 0.0), result.message
+
+
+def test_a_run_whose_options_cannot_run_one_cell_is_refused_before_the_class():
+    from rx150lab.grading.grade import SubmissionResult
+
+    seen = []
+
+    def crashed(name, path):
+        seen.append(json.loads(Path(path).read_text())["cells"][0]["source"])
+        return SubmissionResult(name, str(path), "", 0.0, 1.0, "crashed",
+                                "the notebook's code was killed (SIGKILL: out of memory)")
+
+    problem = preflight.canary_problem(crashed)
+    assert seen == [preflight.CANARY_CELL]
+    assert "does not run with these options (crashed: the notebook's code was killed" in problem
+    assert preflight.canary_problem(
+        lambda name, path: SubmissionResult(name, str(path), "", 0.0, 1.0, "graded", "")) is None

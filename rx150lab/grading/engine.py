@@ -23,7 +23,7 @@ from pathlib import Path
 
 from .grade import Limits, SubmissionResult
 from .lanes import Lane, error_result, grade_guarded, lane_cpus
-from .preflight import output_problem, sandbox_user_problem
+from .preflight import canary_problem, output_problem, sandbox_user_problem
 from .results import read_previous, safe_name, write_grades, write_submission
 from .runner import ForkServer, SandboxUnavailable
 from .suite import Suite, load_suite
@@ -177,6 +177,7 @@ def _grade_in_lanes(pending, suite: Suite, checks_dir, limits: Limits, protect: 
         batch.startup_s = max(lane.startup_s for lane in lanes)
         batch.landlock = min(lane.landlock for lane in lanes)
         _warn_landlock(batch, limits, stream, progress)
+        _canary(lanes[0].grade)
 
         def grade(name, path):
             lane = free.get()   # a Lane, or the CPU of one that died
@@ -209,6 +210,14 @@ def _preflight(limits: Limits, out: Path) -> None:
                        f"user); run it as root, or leave the option out")
         else:
             problem = sandbox_user_problem(limits.sandbox_user)
+    if problem is not None:
+        raise ValueError(problem)
+
+
+def _canary(grade) -> None:
+    """A notebook of one cell, graded with this run's limits before the first submission
+    (``preflight.canary_problem``); ``ValueError`` when it does not run."""
+    problem = canary_problem(grade)
     if problem is not None:
         raise ValueError(problem)
 
@@ -254,6 +263,8 @@ def grade_batch(lab: str | int, submissions: list[str | Path], out: str | Path, 
                 batch.startup_s = server.startup_s
                 batch.landlock = server.landlock
                 _warn_landlock(batch, limits, stream, progress)
+                _canary(lambda name, path: grade_guarded(path, name, suite, limits, server,
+                                                         protect))
                 _run_pool(pending, lambda name, path: grade_guarded(
                     path, name, suite, limits, server, protect), 1, batch, out, lock, bar)
     finally:

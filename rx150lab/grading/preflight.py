@@ -10,6 +10,9 @@ ask first, and refuse with the fix:
   owners and the user's groups (``path_problem``); then, as the proof, the interpreter is
   started as that user and imports what a sandbox imports;
 - ``output_problem(out)``: can the grader write its results there?
+- ``canary_problem(grade)``: does a notebook of one cell run, with every limit of this run
+  (``--memory``, ``--sandbox-user``, the cell time)? It is graded like a submission before the
+  first one: a memory limit below what Python needs would otherwise make every row "memory".
 
 >>> path_problem("/", 0, [0]) is None
 True
@@ -24,7 +27,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["sandbox_user_problem", "path_problem", "output_problem", "interpreter_paths"]
+__all__ = ["sandbox_user_problem", "path_problem", "output_problem", "interpreter_paths",
+           "canary_problem", "CANARY_CELL"]
+
+#: the canary notebook's only cell
+CANARY_CELL = "canary = 1"
 
 #: what a sandbox imports first; the proof run imports the same
 _PROOF = ("import numpy, IPython.core.interactiveshell, rx150lab.grading.sandbox, "
@@ -130,3 +137,26 @@ def output_problem(out: str | Path) -> str | None:
     except OSError as exc:
         return f"--out {out}: results cannot be written there ({exc.strerror or exc})"
     return None
+
+
+def canary_problem(grade) -> str | None:
+    """Grade a notebook of one cell (``CANARY_CELL``) with ``grade(name, path)`` (the run's own
+    grading, with its limits); why it did not run, or None when it did (its checks fail as "not
+    defined", and that is all)."""
+    import json
+
+    with tempfile.TemporaryDirectory(prefix="rx150lab-canary-") as tmp:
+        os.chmod(tmp, 0o755)
+        path = Path(tmp) / "canary.ipynb"
+        path.write_text(json.dumps({"nbformat": 4, "nbformat_minor": 5, "metadata": {},
+                                    "cells": [{"cell_type": "code", "id": "canary",
+                                               "metadata": {}, "outputs": [],
+                                               "execution_count": None,
+                                               "source": CANARY_CELL}]}))
+        os.chmod(path, 0o644)
+        result = grade("canary", path)
+    if result.status in ("graded",) and "canary" not in result.message:
+        return None
+    return (f"a notebook of one cell ({CANARY_CELL!r}) does not run with these options "
+            f"({result.status}: {result.message or 'no message'}); check --memory, "
+            f"--sandbox-user and --cell-timeout before grading a class")
