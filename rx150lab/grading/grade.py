@@ -421,6 +421,9 @@ def _verdict_on(check, reply: dict, run: _Run, ws: _Workspace) -> CheckResult:
             return failure(check, f"the simulated world could not be observed ({exc})")
         return verdict(check, reply, observation)
     kind = reply.get("kind")
+    if reply.get("ended") is True:   # the call ended its (forked) process: that check only
+        run.flag("crashed", f"the code {str(reply.get('text', 'ended its process'))[:200]}",
+                 check.name)
     if kind == "not_defined":
         return failure(check, f"{check.function} is not defined: the notebook has no function "
                               f"of that name (check its spelling, and that its cell runs).")

@@ -51,9 +51,12 @@ def notebook_cells(data: bytes) -> list[tuple[int, str]]:
         raw = loads(text, max_bytes=MAX_NOTEBOOK_BYTES, max_items=MAX_NOTEBOOK_ITEMS,
                     what="the file")
     except JSONRefused as exc:
-        raise NotebookInvalid(f"the file is not valid JSON ({str(exc).removeprefix('the file ')}"
-                              f"); it may be damaged or not a notebook. Re-download it from "
-                              f"JupyterLab (File > Download)") from None
+        reason = str(exc).removeprefix("the file ")
+        if reason.startswith("is not JSON (") and reason.endswith(")"):
+            reason = reason[len("is not JSON ("):-1]
+        raise NotebookInvalid(f"the file is not valid JSON ({reason}); it may be damaged or not "
+                              f"a notebook. Re-download it from JupyterLab (File > Download)"
+                              ) from None
     older = isinstance(raw, dict) and isinstance(raw.get("worksheets"), list)  # format 3
     if not isinstance(raw, dict) or not (isinstance(raw.get("cells"), list) or older):
         raise NotebookInvalid("the file is JSON but not a Jupyter notebook (it has no cells)")

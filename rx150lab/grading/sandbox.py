@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import select
 import signal
 import sys
 import time
@@ -29,6 +30,7 @@ __all__ = ["supervise", "kill_descendants", "python_paths"]
 KEEP_OUTPUT = 64 * 1024
 #: the real clock, taken before the submission's clock (fasttime) replaces time.monotonic
 _real_monotonic = time.monotonic
+_real_sleep = time.sleep
 
 
 # --- the supervisor (trusted; runs no student code) ----------------------------------------
@@ -431,12 +433,120 @@ def _shell():
     return GradingShell(config=config, user_ns={"__name__": "__main__"})
 
 
-def _serve(namespace: dict, requests: Channel, replies: Channel, alarm: _Alarm,
-           memory: int | None, libraries: dict) -> None:
+#: how long past its own limit a check's forked call may run before the worker kills it (s)
+CALL_GRACE_S = 0.5
+
+
+def _single_threaded() -> bool:
+    """Whether this process runs one thread only (then a fork is a safe copy of it)."""
+    try:
+        return len(os.listdir("/proc/self/task")) == 1
+    except OSError:
+        return False
+
+
+def _answer(request: dict, namespace: dict, alarm: _Alarm, memory: int | None,
+            libraries: dict) -> dict:
+    """One call of the student's function, as a reply (plain data)."""
     from rx150lab.check.plain import PlainDataError, from_plain, to_plain
 
     from .library_answers import probe
 
+    reply = {"id": request.get("id")}
+    name = request.get("function")
+    fn = namespace.get(name)
+    if fn is None:
+        reply.update(ok=False, kind="not_defined", text=f"{name} is not defined")
+    elif not callable(fn):
+        reply.update(ok=False, kind="not_callable",
+                     text=f"{name} is a {type(fn).__name__}, not a function")
+    else:
+        limit = request.get("timeout")
+        try:
+            args = from_plain(request.get("args", []))
+            kwargs = from_plain(request.get("kwargs", {}))
+            alarm.arm(limit)
+            value = fn(*args, **kwargs)
+            # a library answer handed back (library_answers), probed within the call's time
+            found = probe(fn, value, libraries[name], namespace) if libraries.get(name) \
+                else None
+            alarm.arm(None)
+            reply.update(ok=True, value=to_plain(value))
+            if found:
+                reply["library"] = found
+        except PlainDataError as exc:
+            alarm.arm(None)
+            reply.update(ok=False, kind="unplain", text=f"returned a value that cannot be "
+                                                        f"checked: {exc}")
+        except BaseException as exc:  # noqa: BLE001 - whatever the student's code raised
+            alarm.arm(None)
+            reply.update(ok=False, **_describe(exc, limit, memory))
+    return reply
+
+
+def _send_reply(replies: Channel, reply: dict) -> None:
+    try:
+        replies.send(reply)
+    except ValueError:  # a value JSON cannot hold (to_plain was replaced)
+        replies.send({"id": reply["id"], "ok": False, "kind": "unplain",
+                      "text": "returned a value that cannot be checked"})
+
+
+def _forked_call(request: dict, namespace: dict, replies: Channel, alarm: _Alarm,
+                 memory: int | None, libraries: dict) -> bool:
+    """Answer ``request`` in a fork of this worker, so a call that cannot be interrupted, or
+    that ends its process, costs that check only: the worker kills the fork past the call's
+    limit and replies for it. False when no fork could be made (then the caller answers)."""
+    try:
+        pid = os.fork()
+    except OSError:
+        return False
+    if pid == 0:   # the fork: answer, and end without running any exit handler
+        try:
+            _send_reply(replies, _answer(request, namespace, alarm, memory, libraries))
+        finally:
+            os._exit(0)
+    limit = float(request.get("timeout") or 10.0)
+    try:
+        pidfd = os.pidfd_open(pid)
+    except (AttributeError, OSError):
+        pidfd = None
+    ended = None
+    try:
+        deadline = _real_monotonic() + limit + CALL_GRACE_S
+        while ended is None:
+            left = deadline - _real_monotonic()
+            if left <= 0:
+                break
+            if pidfd is not None:
+                select.select([pidfd], [], [], left)
+            else:
+                _real_sleep(min(left, 0.01))
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                ended = status
+        if ended is None:   # past its limit and not stopped by the alarm: kill it
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            replies.send({"id": request.get("id"), "ok": False, "kind": "timeout",
+                          "text": f"took longer than {limit:g} s"})
+        elif not (os.WIFEXITED(ended) and os.WEXITSTATUS(ended) == 0):
+            how = (f"crashed the process ({signal.Signals(os.WTERMSIG(ended)).name})"
+                   if os.WIFSIGNALED(ended) else
+                   f"ended the process (exit status {os.WEXITSTATUS(ended)}: os._exit or a "
+                   f"crash)")
+            replies.send({"id": request.get("id"), "ok": False, "kind": "exit", "text": how,
+                          "ended": True})
+    finally:
+        if pidfd is not None:
+            os.close(pidfd)
+    return True
+
+
+def _serve(namespace: dict, requests: Channel, replies: Channel, alarm: _Alarm,
+           memory: int | None, libraries: dict) -> None:
+    """Answer the grader's calls: each in a fork of this worker while it runs one thread (a
+    fork of a process with threads could inherit a lock held by another thread), else here."""
     while True:
         try:
             request = requests.recv()
@@ -444,37 +554,7 @@ def _serve(namespace: dict, requests: Channel, replies: Channel, alarm: _Alarm,
             return
         if request.get("op") != "call":
             return
-        reply = {"id": request.get("id")}
-        name = request.get("function")
-        fn = namespace.get(name)
-        if fn is None:
-            reply.update(ok=False, kind="not_defined", text=f"{name} is not defined")
-        elif not callable(fn):
-            reply.update(ok=False, kind="not_callable",
-                         text=f"{name} is a {type(fn).__name__}, not a function")
-        else:
-            limit = request.get("timeout")
-            try:
-                args = from_plain(request.get("args", []))
-                kwargs = from_plain(request.get("kwargs", {}))
-                alarm.arm(limit)
-                value = fn(*args, **kwargs)
-                # a library answer handed back (library_answers), probed within the call's time
-                found = probe(fn, value, libraries[name], namespace) if libraries.get(name) \
-                    else None
-                alarm.arm(None)
-                reply.update(ok=True, value=to_plain(value))
-                if found:
-                    reply["library"] = found
-            except PlainDataError as exc:
-                alarm.arm(None)
-                reply.update(ok=False, kind="unplain", text=f"returned a value that cannot be "
-                                                            f"checked: {exc}")
-            except BaseException as exc:  # noqa: BLE001 - whatever the student's code raised
-                alarm.arm(None)
-                reply.update(ok=False, **_describe(exc, limit, memory))
-        try:
-            replies.send(reply)
-        except ValueError:  # a value JSON cannot hold (to_plain was replaced)
-            replies.send({"id": reply["id"], "ok": False, "kind": "unplain",
-                          "text": "returned a value that cannot be checked"})
+        if _single_threaded() and _forked_call(request, namespace, replies, alarm, memory,
+                                               libraries):
+            continue
+        _send_reply(replies, _answer(request, namespace, alarm, memory, libraries))
