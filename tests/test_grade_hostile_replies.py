@@ -542,3 +542,35 @@ def test_a_run_whose_options_cannot_run_one_cell_is_refused_before_the_class():
     assert "does not run with these options (crashed: the notebook's code was killed" in problem
     assert preflight.canary_problem(
         lambda name, path: SubmissionResult(name, str(path), "", 0.0, 1.0, "graded", "")) is None
+
+
+STUBBORN = '''def rot2(theta):
+    while True:            # swallows the sandbox's alarm: only a kill stops it
+        try:
+            while True:
+                pass
+        except BaseException:
+            pass'''
+FK_2LINK = '''import numpy as np
+def fk_2link(q1, q2, l1, l2):
+    return [l1 * np.cos(q1) + l2 * np.cos(q1 + q2), l1 * np.sin(q1) + l2 * np.sin(q1 + q2)]'''
+
+
+@linux
+@pytest.mark.slow
+@pytest.mark.parametrize("rot2, status", [(STUBBORN, "timeout"),
+                                          ("import os\ndef rot2(theta):\n    os._exit(3)",
+                                           "crashed")])
+def test_a_call_the_alarm_cannot_stop_costs_its_check_and_no_fresh_sandbox(tmp_path, rot2,
+                                                                           status):
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c)
+                                         for c in (FK_2LINK, rot2)])
+    nbformat.write(nb, tmp_path / "sub.ipynb")
+    batch = grade_batch("99", [tmp_path / "sub.ipynb"], tmp_path / "out",
+                        checks_dir=DATA / "checks", progress=False)
+    result = batch.results[0]
+    passed = {r.function for r in result.results if r.passed}
+    failed = {r.function for r in result.results if not r.passed}
+    assert passed == {"fk_2link"} and failed == {"rot2", "ticks_to_degrees"}, result.message
+    assert result.status == status and result.restarts == 0, result.message
+    assert result.score == sum(r.max_score for r in result.results if r.function == "fk_2link")
