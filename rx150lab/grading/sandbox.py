@@ -17,12 +17,11 @@ from __future__ import annotations
 
 import contextlib
 import os
-import select
 import signal
 import sys
 import time
 
-from .channel import Channel, ChannelClosed, ChannelError
+from .channel import Channel, ChannelClosed, ChannelError, ChannelTimeout
 
 __all__ = ["supervise", "kill_descendants", "python_paths"]
 
@@ -30,7 +29,6 @@ __all__ = ["supervise", "kill_descendants", "python_paths"]
 KEEP_OUTPUT = 64 * 1024
 #: the real clock, taken before the submission's clock (fasttime) replaces time.monotonic
 _real_monotonic = time.monotonic
-_real_sleep = time.sleep
 
 
 # --- the supervisor (trusted; runs no student code) ----------------------------------------
@@ -433,7 +431,7 @@ def _shell():
     return GradingShell(config=config, user_ns={"__name__": "__main__"})
 
 
-#: how long past its own limit a check's forked call may run before the worker kills it (s)
+#: how long past its own limit a check's call may run in its fork before the worker kills it (s)
 CALL_GRACE_S = 0.5
 
 
@@ -492,69 +490,110 @@ def _send_reply(replies: Channel, reply: dict) -> None:
                       "text": "returned a value that cannot be checked"})
 
 
-def _forked_call(request: dict, namespace: dict, replies: Channel, alarm: _Alarm,
-                 memory: int | None, libraries: dict) -> bool:
-    """Answer ``request`` in a fork of this worker, so a call that cannot be interrupted, or
-    that ends its process, costs that check only: the worker kills the fork past the call's
-    limit and replies for it. False when no fork could be made (then the caller answers)."""
-    try:
-        pid = os.fork()
-    except OSError:
-        return False
-    if pid == 0:   # the fork: answer, and end without running any exit handler
+class _Caller:
+    """A fork of the worker as its cells left it, that answers the calls in its own process:
+    the worker passes each request on and waits for the answer within the call's limit, so a
+    call that cannot be interrupted, or that ends its process, is killed or buried and costs
+    that check only; the next call goes to a fresh fork of the same state, and no cell runs
+    again. One fork per submission while nothing goes wrong (a fork per call costs about 10 ms
+    of CPU)."""
+
+    def __init__(self, namespace: dict, alarm: _Alarm, memory: int | None, libraries: dict):
+        to_r, to_w = os.pipe()
+        from_r, from_w = os.pipe()
+        self.pid = os.fork()
+        if self.pid == 0:   # the caller: answer requests until the worker closes the pipe
+            os.close(to_w)
+            os.close(from_r)
+            inbox, outbox = Channel(to_r, None), Channel(None, from_w)
+            try:
+                while True:
+                    try:
+                        request = inbox.recv()
+                    except ChannelError:
+                        break
+                    _send_reply(outbox, _answer(request, namespace, alarm, memory, libraries))
+            finally:
+                os._exit(0)
+        os.close(to_r)
+        os.close(from_w)
+        self._to, self._from = Channel(None, to_w), Channel(from_r, None)
+
+    def call(self, request: dict) -> tuple[dict, bool]:
+        """(the reply, whether this caller is still usable)."""
+        rid = request.get("id")
+        limit = float(request.get("timeout") or 10.0)
         try:
-            _send_reply(replies, _answer(request, namespace, alarm, memory, libraries))
-        finally:
-            os._exit(0)
-    limit = float(request.get("timeout") or 10.0)
-    try:
-        pidfd = os.pidfd_open(pid)
-    except (AttributeError, OSError):
-        pidfd = None
-    ended = None
-    try:
+            self._to.send(request)
+        except OSError:
+            return self._ended(rid), False
         deadline = _real_monotonic() + limit + CALL_GRACE_S
-        while ended is None:
-            left = deadline - _real_monotonic()
-            if left <= 0:
-                break
-            if pidfd is not None:
-                select.select([pidfd], [], [], left)
-            else:
-                _real_sleep(min(left, 0.01))
-            done, status = os.waitpid(pid, os.WNOHANG)
-            if done:
-                ended = status
-        if ended is None:   # past its limit and not stopped by the alarm: kill it
-            os.kill(pid, signal.SIGKILL)
-            os.waitpid(pid, 0)
-            replies.send({"id": request.get("id"), "ok": False, "kind": "timeout",
-                          "text": f"took longer than {limit:g} s"})
-        elif not (os.WIFEXITED(ended) and os.WEXITSTATUS(ended) == 0):
-            how = (f"crashed the process ({signal.Signals(os.WTERMSIG(ended)).name})"
-                   if os.WIFSIGNALED(ended) else
-                   f"ended the process (exit status {os.WEXITSTATUS(ended)}: os._exit or a "
-                   f"crash)")
-            replies.send({"id": request.get("id"), "ok": False, "kind": "exit", "text": how,
-                          "ended": True})
-    finally:
-        if pidfd is not None:
-            os.close(pidfd)
-    return True
+        while True:
+            try:
+                reply = self._from.recv(max(0.0, deadline - _real_monotonic()))
+            except ChannelTimeout:   # past its limit, the alarm swallowed: kill it
+                self.close(kill=True)
+                return {"id": rid, "ok": False, "kind": "timeout",
+                        "text": f"took longer than {limit:g} s"}, False
+            except ChannelClosed:
+                return self._ended(rid), False
+            except ChannelError:
+                continue   # a line the student's code wrote into the pipe: not the answer
+            if reply.get("id") == rid:
+                return reply, True
+
+    def _ended(self, rid) -> dict:
+        status = self.close(kill=False)
+        if status is not None and os.WIFSIGNALED(status):
+            sig = os.WTERMSIG(status)
+            name = signal.Signals(sig).name if sig in signal.Signals._value2member_map_ else sig
+            how = f"crashed the process ({name})"
+        else:
+            code = os.WEXITSTATUS(status) if status is not None else "unknown"
+            how = f"ended the process (exit status {code}: os._exit or a crash)"
+        return {"id": rid, "ok": False, "kind": "exit", "text": how, "ended": True}
+
+    def close(self, kill: bool = True) -> int | None:
+        """Stop the caller; its wait status."""
+        for channel in (self._to, self._from):
+            channel.close()
+        if kill:
+            try:
+                os.kill(self.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        try:
+            return os.waitpid(self.pid, 0)[1]
+        except ChildProcessError:
+            return None
 
 
 def _serve(namespace: dict, requests: Channel, replies: Channel, alarm: _Alarm,
            memory: int | None, libraries: dict) -> None:
-    """Answer the grader's calls: each in a fork of this worker while it runs one thread (a
-    fork of a process with threads could inherit a lock held by another thread), else here."""
-    while True:
-        try:
-            request = requests.recv()
-        except (ChannelClosed, ChannelError):
-            return
-        if request.get("op") != "call":
-            return
-        if _single_threaded() and _forked_call(request, namespace, replies, alarm, memory,
-                                               libraries):
-            continue
-        _send_reply(replies, _answer(request, namespace, alarm, memory, libraries))
+    """Answer the grader's calls: in a ``_Caller`` while the worker runs one thread (a fork of
+    a process with threads could inherit a lock another thread holds), else here."""
+    caller = None
+    forking = _single_threaded()
+    try:
+        while True:
+            try:
+                request = requests.recv()
+            except (ChannelClosed, ChannelError):
+                return
+            if request.get("op") != "call":
+                return
+            if forking and caller is None:
+                try:
+                    caller = _Caller(namespace, alarm, memory, libraries)
+                except OSError:
+                    forking = False
+            if caller is None:
+                _send_reply(replies, _answer(request, namespace, alarm, memory, libraries))
+                continue
+            reply, usable = caller.call(request)
+            if not usable:
+                caller = None   # the next call goes to a fresh fork
+            _send_reply(replies, reply)
+    finally:
+        if caller is not None:
+            caller.close(kill=False)
