@@ -74,7 +74,7 @@ _START_S = 30.0
 
 @dataclass(frozen=True)
 class Limits:
-    timeout_s: float = 300.0             # the notebook's cells together (each run of them)
+    timeout_s: float = 300.0             # the notebook's cells together, every run of them
     cell_timeout_s: float = 60.0         # one code cell
     memory_bytes: int = 2 * 2**30        # RLIMIT_AS above the pre-loaded interpreter
     file_bytes: int = 256 * 2**20        # the largest file the code may write
