@@ -10,6 +10,7 @@ results match the file's content hash and the suite.
 from __future__ import annotations
 
 import hashlib
+import os
 import queue
 import statistics
 import sys
@@ -21,10 +22,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import containment
-from .grade import Limits, SubmissionResult, grade_submission
+from .grade import Limits, SubmissionResult
 from .gradebook import StudentRow, write_grades, write_lms_gradebooks
-from .lanes import Lane, error_result, lane_cpus
+from .lanes import Lane, error_result, grade_guarded, lane_cpus
 from .lms import Identity, Roster, identify, parse_gradescope_metadata
+from .preflight import canary_problem, output_problem, sandbox_user_problem
 from .results import read_previous, safe_name, write_submission
 from .runner import ForkServer, SandboxUnavailable
 from .suite import Suite, load_suite
@@ -235,6 +237,7 @@ def _grade_in_lanes(pending, suite: Suite, checks_dir, limits: Limits, protect: 
         batch.landlock = min(lane.landlock for lane in lanes)
         batch.containment = lanes[0].containment
         _announce(batch, limits, stream, progress)
+        _canary(lanes[0].grade)
 
         def grade(name, path):
             lane = free.get()   # a Lane, or the CPU of one that died
@@ -256,6 +259,29 @@ def _grade_in_lanes(pending, suite: Suite, checks_dir, limits: Limits, protect: 
             lane.close()
 
 
+def _preflight(limits: Limits, out: Path) -> None:
+    """Every option usable before the first submission (``preflight``), or ``ValueError`` with
+    the fix: never a class of zeros."""
+    problem = output_problem(out)
+    if problem is None and limits.sandbox_user:
+        if os.geteuid() != 0:
+            problem = (f"--sandbox-user {limits.sandbox_user} needs the grader to run as root "
+                       f"(it is running as uid {os.geteuid()}, and student code runs as that "
+                       f"user); run it as root, or leave the option out")
+        else:
+            problem = sandbox_user_problem(limits.sandbox_user)
+    if problem is not None:
+        raise ValueError(problem)
+
+
+def _canary(grade) -> None:
+    """A notebook of one cell, graded with this run's limits before the first submission
+    (``preflight.canary_problem``); ``ValueError`` when it does not run."""
+    problem = canary_problem(grade)
+    if problem is not None:
+        raise ValueError(problem)
+
+
 def grade_batch(lab: str | int, submissions: list[str | Path], out: str | Path, *,
                 jobs: int = 1, resume: bool = False, checks_dir: str | Path | None = None,
                 limits: Limits | None = None, progress: bool = True, stream=None,
@@ -271,7 +297,7 @@ def grade_batch(lab: str | int, submissions: list[str | Path], out: str | Path, 
         roster = Roster.load(roster)
     identities = identify_submissions(submissions, todo, lms, roster)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    _preflight(limits, out)
     batch = Batch(suite)
     t0 = time.monotonic()
     bar = Progress(len(todo), stream, progress)
@@ -308,7 +334,9 @@ def grade_batch(lab: str | int, submissions: list[str | Path], out: str | Path, 
                 batch.landlock = server.landlock
                 batch.containment = containment.of_server(server, limits)
                 _announce(batch, limits, stream, progress)
-                _run_pool(pending, lambda name, path: grade_submission(
+                _canary(lambda name, path: grade_guarded(path, name, suite, limits, server,
+                                                         protect))
+                _run_pool(pending, lambda name, path: grade_guarded(
                     path, name, suite, limits, server, protect), 1, batch, out, lock, bar,
                     identities)
     finally:

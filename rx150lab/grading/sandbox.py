@@ -23,12 +23,14 @@ import stat
 import sys
 import time
 
-from .channel import Channel, ChannelClosed, ChannelError
+from .channel import Channel, ChannelClosed, ChannelError, ChannelTimeout
 
 __all__ = ["supervise", "kill_descendants", "python_paths"]
 
 #: what print() output of one submission is kept (the rest is counted and dropped)
 KEEP_OUTPUT = 64 * 1024
+#: the real clock, taken before the submission's clock (fasttime) replaces time.monotonic
+_real_monotonic = time.monotonic
 
 
 # --- the supervisor (trusted; runs no student code) ----------------------------------------
@@ -480,12 +482,23 @@ def _worker(job: dict, req_fd: int, resp_fd: int) -> None:
     alarm = _Alarm()
     replies.send({"ev": "started", "landlock": abi, "pid": os.getpid(),
                   "seccomp": _CONFINED["seccomp"], "namespaces": job.get("namespaces", [])})
-    limit = run.get("cell_timeout")
     me = os.getpid()
+    from .limits import cell_limit
+
+    # the cells' own budget, then the late pool (rx150lab.grading.grade), on the real clock
+    t0 = _real_monotonic()
+    main, late = float(run.get("cells_left", 1e9)), float(run.get("late_left", 0.0))
     for i, source in enumerate(run["cells"]):
         if i in run.get("skip", ()):
             continue
-        replies.send({"ev": "cell", "i": i})
+        used = _real_monotonic() - t0
+        limit, is_late = cell_limit(max(0.0, main - used), late - max(0.0, used - main),
+                                    float(run.get("cell_timeout") or 60.0))
+        if limit <= 0:
+            replies.send({"ev": "cell_done", "i": i,
+                          "error": {"kind": "no_time", "text": "not run: no time was left"}})
+            continue
+        replies.send({"ev": "cell", "i": i, "late": is_late})
         error = None
         try:
             alarm.arm(limit)
@@ -501,7 +514,7 @@ def _worker(job: dict, req_fd: int, resp_fd: int) -> None:
             error = _describe(exc, limit, memory)
         replies.send({"ev": "cell_done", "i": i, "error": error})
     replies.send({"ev": "ready", "output_dropped": output[2]})
-    _serve(shell.user_ns, requests, replies, alarm, memory)
+    _serve(shell.user_ns, requests, replies, alarm, memory, run.get("libraries") or {})
 
 
 def _only_the_worker(me: int) -> None:
@@ -531,47 +544,173 @@ def _shell():
     return GradingShell(config=config, user_ns={"__name__": "__main__"})
 
 
-def _serve(namespace: dict, requests: Channel, replies: Channel, alarm: _Alarm,
-           memory: int | None) -> None:
+#: how long past its own limit a check's call may run in its fork before the worker kills it (s)
+CALL_GRACE_S = 0.5
+
+
+def _single_threaded() -> bool:
+    """Whether this process runs one thread only (then a fork is a safe copy of it)."""
+    try:
+        return len(os.listdir("/proc/self/task")) == 1
+    except OSError:
+        return False
+
+
+def _answer(request: dict, namespace: dict, alarm: _Alarm, memory: int | None,
+            libraries: dict) -> dict:
+    """One call of the student's function, as a reply (plain data)."""
     from rx150lab.check.plain import PlainDataError, from_plain, to_plain
 
+    from .library_answers import probe
+
     me = os.getpid()
-    while True:
+    reply = {"id": request.get("id")}
+    name = request.get("function")
+    fn = namespace.get(name)
+    if fn is None:
+        reply.update(ok=False, kind="not_defined", text=f"{name} is not defined")
+    elif not callable(fn):
+        reply.update(ok=False, kind="not_callable",
+                     text=f"{name} is a {type(fn).__name__}, not a function")
+    else:
+        limit = request.get("timeout")
         try:
-            request = requests.recv()
-        except (ChannelClosed, ChannelError):
-            return
-        if request.get("op") != "call":
-            return
-        reply = {"id": request.get("id")}
-        name = request.get("function")
-        fn = namespace.get(name)
-        if fn is None:
-            reply.update(ok=False, kind="not_defined", text=f"{name} is not defined")
-        elif not callable(fn):
-            reply.update(ok=False, kind="not_callable",
-                         text=f"{name} is a {type(fn).__name__}, not a function")
-        else:
-            limit = request.get("timeout")
+            args = from_plain(request.get("args", []))
+            kwargs = from_plain(request.get("kwargs", {}))
+            alarm.arm(limit)
             try:
-                args = from_plain(request.get("args", []))
-                kwargs = from_plain(request.get("kwargs", {}))
-                alarm.arm(limit)
-                try:
-                    value = fn(*args, **kwargs)
-                finally:
-                    _only_the_worker(me)
-                alarm.arm(None)
-                reply.update(ok=True, value=to_plain(value))
-            except PlainDataError as exc:
-                alarm.arm(None)
-                reply.update(ok=False, kind="unplain", text=f"returned a value that cannot be "
-                                                            f"checked: {exc}")
-            except BaseException as exc:  # noqa: BLE001 - whatever the student's code raised
-                alarm.arm(None)
-                reply.update(ok=False, **_describe(exc, limit, memory))
+                value = fn(*args, **kwargs)
+            finally:
+                _only_the_worker(me)
+            # a library answer handed back (library_answers), probed within the call's time
+            found = probe(fn, value, libraries[name], namespace) if libraries.get(name) \
+                else None
+            alarm.arm(None)
+            reply.update(ok=True, value=to_plain(value))
+            if found:
+                reply["library"] = found
+        except PlainDataError as exc:
+            alarm.arm(None)
+            reply.update(ok=False, kind="unplain", text=f"returned a value that cannot be "
+                                                        f"checked: {exc}")
+        except BaseException as exc:  # noqa: BLE001 - whatever the student's code raised
+            alarm.arm(None)
+            reply.update(ok=False, **_describe(exc, limit, memory))
+    return reply
+
+
+def _send_reply(replies: Channel, reply: dict) -> None:
+    try:
+        replies.send(reply)
+    except ValueError:  # a value JSON cannot hold (to_plain was replaced)
+        replies.send({"id": reply["id"], "ok": False, "kind": "unplain",
+                      "text": "returned a value that cannot be checked"})
+
+
+class _Caller:
+    """A fork of the worker as its cells left it, that answers the calls in its own process:
+    the worker passes each request on and waits for the answer within the call's limit, so a
+    call that cannot be interrupted, or that ends its process, is killed or buried and costs
+    that check only; the next call goes to a fresh fork of the same state, and no cell runs
+    again. One fork per submission while nothing goes wrong (a fork per call costs about 10 ms
+    of CPU)."""
+
+    def __init__(self, namespace: dict, alarm: _Alarm, memory: int | None, libraries: dict):
+        to_r, to_w = os.pipe()
+        from_r, from_w = os.pipe()
+        self.pid = os.fork()
+        if self.pid == 0:   # the caller: answer requests until the worker closes the pipe
+            os.close(to_w)
+            os.close(from_r)
+            inbox, outbox = Channel(to_r, None), Channel(None, from_w)
+            try:
+                while True:
+                    try:
+                        request = inbox.recv()
+                    except ChannelError:
+                        break
+                    _send_reply(outbox, _answer(request, namespace, alarm, memory, libraries))
+            finally:
+                os._exit(0)
+        os.close(to_r)
+        os.close(from_w)
+        self._to, self._from = Channel(None, to_w), Channel(from_r, None)
+
+    def call(self, request: dict) -> tuple[dict, bool]:
+        """(the reply, whether this caller is still usable)."""
+        rid = request.get("id")
+        limit = float(request.get("timeout") or 10.0)
         try:
-            replies.send(reply)
-        except ValueError:  # a value JSON cannot hold (to_plain was replaced)
-            replies.send({"id": reply["id"], "ok": False, "kind": "unplain",
-                          "text": "returned a value that cannot be checked"})
+            self._to.send(request)
+        except OSError:
+            return self._ended(rid), False
+        deadline = _real_monotonic() + limit + CALL_GRACE_S
+        while True:
+            try:
+                reply = self._from.recv(max(0.0, deadline - _real_monotonic()))
+            except ChannelTimeout:   # past its limit, the alarm swallowed: kill it
+                self.close(kill=True)
+                return {"id": rid, "ok": False, "kind": "timeout",
+                        "text": f"took longer than {limit:g} s"}, False
+            except ChannelClosed:
+                return self._ended(rid), False
+            except ChannelError:
+                continue   # a line the student's code wrote into the pipe: not the answer
+            if reply.get("id") == rid:
+                return reply, True
+
+    def _ended(self, rid) -> dict:
+        status = self.close(kill=False)
+        if status is not None and os.WIFSIGNALED(status):
+            sig = os.WTERMSIG(status)
+            name = signal.Signals(sig).name if sig in signal.Signals._value2member_map_ else sig
+            how = f"crashed the process ({name})"
+        else:
+            code = os.WEXITSTATUS(status) if status is not None else "unknown"
+            how = f"ended the process (exit status {code}: os._exit or a crash)"
+        return {"id": rid, "ok": False, "kind": "exit", "text": how, "ended": True}
+
+    def close(self, kill: bool = True) -> int | None:
+        """Stop the caller; its wait status."""
+        for channel in (self._to, self._from):
+            channel.close()
+        if kill:
+            try:
+                os.kill(self.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        try:
+            return os.waitpid(self.pid, 0)[1]
+        except ChildProcessError:
+            return None
+
+
+def _serve(namespace: dict, requests: Channel, replies: Channel, alarm: _Alarm,
+           memory: int | None, libraries: dict) -> None:
+    """Answer the grader's calls: in a ``_Caller`` while the worker runs one thread (a fork of
+    a process with threads could inherit a lock another thread holds), else here."""
+    caller = None
+    forking = _single_threaded()
+    try:
+        while True:
+            try:
+                request = requests.recv()
+            except (ChannelClosed, ChannelError):
+                return
+            if request.get("op") != "call":
+                return
+            if forking and caller is None:
+                try:
+                    caller = _Caller(namespace, alarm, memory, libraries)
+                except OSError:
+                    forking = False
+            if caller is None:
+                _send_reply(replies, _answer(request, namespace, alarm, memory, libraries))
+                continue
+            reply, usable = caller.call(request)
+            if not usable:
+                caller = None   # the next call goes to a fresh fork
+            _send_reply(replies, reply)
+    finally:
+        if caller is not None:
+            caller.close(kill=False)
