@@ -37,18 +37,20 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+# the browser helper lives with the tests, its other user
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 import _report  # noqa: E402
-
-from rx150lab.viewer import Viewer  # noqa: E402
-from rx150lab.viewer import scene as S  # noqa: E402
-from rx150lab.viewer._meshcat import pack  # noqa: E402
-from rx150lab.viewer.browser import (  # noqa: E402
+from browser import (  # noqa: E402
     SCENE_JS,
     chromium_path,
     jupyterlab,
     launch_chromium,
     open_notebook,
 )
+
+from rx150lab.viewer import Viewer  # noqa: E402
+from rx150lab.viewer import scene as S  # noqa: E402
+from rx150lab.viewer._meshcat import pack  # noqa: E402
 
 DOC = Path(__file__).resolve().parent.parent / "docs" / "benchmarks.md"
 #: Page-side counters on a meshcat viewer: commands applied and when each arrived (epoch ms,

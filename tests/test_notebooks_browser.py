@@ -12,8 +12,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-
-from rx150lab.viewer.browser import (
+from browser import (
     SCENE_JS,
     chromium_path,
     jupyterlab,

@@ -16,6 +16,13 @@ from pathlib import Path
 import nbformat
 import numpy as np
 import pytest
+from browser import (
+    SCENE_JS,
+    chromium_path,
+    jupyterlab,
+    launch_chromium,
+    open_notebook,
+)
 from PIL import Image
 
 from rx150lab import Arm
@@ -24,13 +31,6 @@ from rx150lab.model import RX150
 from rx150lab.trajectory import joint_trajectory
 from rx150lab.viewer import Viewer
 from rx150lab.viewer import scene as S
-from rx150lab.viewer.browser import (
-    SCENE_JS,
-    chromium_path,
-    jupyterlab,
-    launch_chromium,
-    open_notebook,
-)
 
 SCRIPT = Path(sys.executable).with_name("rx150lab")
 

@@ -5,9 +5,8 @@ import os
 
 import nbformat
 import pytest
+from browser import this_python_kernelspec
 from nbclient import NotebookClient
-
-from rx150lab.viewer.browser import this_python_kernelspec
 
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 

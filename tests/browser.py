@@ -1,7 +1,8 @@
 """Look at the viewer as a person would: headless Chromium and a throwaway JupyterLab.
 
-For the project's browser tests and benchmarks, and for an instructor checking a lab machine.
-Uses the system's Chromium (``/usr/bin/chromium`` on Debian, or ``RX150LAB_CHROMIUM``) through
+A test helper (not part of the package): the browser tests import it as ``browser`` (pytest puts
+tests/ on the path) and ``benchmarks/viewer.py`` puts tests/ on its path to do the same. Uses the
+system's Chromium (``/usr/bin/chromium`` on Debian, or ``RX150LAB_CHROMIUM``) through
 Playwright, and never downloads a browser. ``chromium_path()`` is None when there is none.
 """
 
