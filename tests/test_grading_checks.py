@@ -131,8 +131,7 @@ CHECKS = [Check("ik_2link refuses (0.5, 0)", "ik_2link", args=(0.5, 0.0), raises
 '''
 
 
-@linux
-@pytest.mark.parametrize("body, score, words", [
+EXCEPTION_CASES = [
     ("def ik_2link(x, y):\n    raise ValueError(f'({x}, {y}) is out of reach')", 1.0, "passed"),
     ("import numpy as np\ndef ik_2link(x, y):\n    return np.array([np.nan, np.nan])", 0.0,
      "returned [nan, nan], but it should raise ValueError"),
@@ -140,16 +139,33 @@ CHECKS = [Check("ik_2link refuses (0.5, 0)", "ik_2link", args=(0.5, 0.0), raises
     ("def ik_2link(x, y):\n    raise NotImplementedError('write it')", 0.0, "not written yet"),
     ("class ValueError(Exception):\n    pass\ndef ik_2link(x, y):\n    raise ValueError('x')",
      0.0, "should raise ValueError"),   # a look-alike: its module is __main__, not builtins
-])
-def test_the_sandbox_reports_exceptions_as_data_and_the_grader_judges(tmp_path, body, score,
-                                                                     words):
-    (tmp_path / "checks" / "lab95").mkdir(parents=True)
-    (tmp_path / "checks" / "lab95" / "checks.py").write_text(SUITE)
-    nb = tmp_path / "sub.ipynb"
-    nbformat.write(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(body)]), nb)
-    batch = grade_batch("95", [nb], tmp_path / "out", checks_dir=tmp_path / "checks",
-                        progress=False)
-    r = batch.results[0]
+]
+
+
+@pytest.fixture(scope="module")
+def exception_batch(tmp_path_factory):
+    """Every case's submission graded in one batch (one grader start-up, not one per case);
+    body -> its result."""
+    root = tmp_path_factory.mktemp("exceptions")
+    (root / "checks" / "lab95").mkdir(parents=True)
+    (root / "checks" / "lab95" / "checks.py").write_text(SUITE)
+    subs = root / "subs"
+    subs.mkdir()
+    paths = []
+    for k, (body, _, _) in enumerate(EXCEPTION_CASES):
+        paths.append(subs / f"sub{k}.ipynb")
+        nbformat.write(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(body)]),
+                       paths[-1])
+    batch = grade_batch("95", paths, root / "out", checks_dir=root / "checks", progress=False)
+    by_name = {Path(r.path).name: r for r in batch.results}   # in the order they finished
+    return {case[0]: by_name[p.name] for case, p in zip(EXCEPTION_CASES, paths)}
+
+
+@linux
+@pytest.mark.parametrize("body, score, words", EXCEPTION_CASES)
+def test_the_sandbox_reports_exceptions_as_data_and_the_grader_judges(exception_batch, body,
+                                                                     score, words):
+    r = exception_batch[body]
     assert r.score == score and words in r.results[0].message, r.results[0].message
 
 

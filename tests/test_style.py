@@ -76,15 +76,20 @@ def _cited_tests(doc: str) -> list[str]:
     return cited
 
 
-def test_the_reliability_doc_cites_tests_that_exist():
+def test_the_reliability_doc_cites_tests_that_exist(collected_test_ids):
     cited = _cited_tests((ROOT / "docs" / "reliability.md").read_text())
     assert len(cited) > 40
-    files = sorted({c.split("::")[0] for c in cited})
-    out = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p",
-                          "no:cacheprovider", *files], cwd=ROOT, capture_output=True, text=True,
-                         timeout=300)
-    assert out.returncode == 0, out.stdout[-2000:] + out.stderr
-    collected = set(out.stdout.splitlines())
+    # what this run collected (the whole suite, in a full run); the files it did not collect
+    # whole are collected here
+    collected = set(collected_test_ids)
+    bases = {c.split("[", 1)[0] for c in collected}
+    files = sorted({c.split("::")[0] for c in cited if c not in collected and c not in bases})
+    if files:
+        out = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p",
+                              "no:cacheprovider", *files], cwd=ROOT, capture_output=True,
+                             text=True, timeout=300)
+        assert out.returncode == 0, out.stdout[-2000:] + out.stderr
+        collected |= set(out.stdout.splitlines())
     bases = {c.split("[", 1)[0] for c in collected}
     missing = [c for c in cited if c not in collected and c not in bases]
     assert not missing, f"docs/reliability.md cites tests that do not exist: {missing}"
