@@ -20,7 +20,6 @@ from browser import (
     SCENE_JS,
     chromium_path,
     jupyterlab,
-    launch_chromium,
     open_notebook,
 )
 from PIL import Image
@@ -50,10 +49,9 @@ def _no_env_mode(monkeypatch):
     monkeypatch.delenv("RX150LAB_VIEWER", raising=False)
 
 
-@pytest.fixture(scope="module")
-def browser():
-    with launch_chromium() as b:
-        yield b
+@pytest.fixture
+def browser(chromium):
+    return chromium   # one Chromium per test process (conftest.py)
 
 
 @pytest.fixture
