@@ -1,9 +1,13 @@
 """Shared test settings and fixtures.
 
 - hypothesis profiles (CI runs more examples, never a deadline);
-- the order tests start in: ``slow`` ones first, so that under pytest-xdist the long tests are
-  not the last ones handed out (a long test started last keeps one core busy while the other
-  has nothing left to do); within each group the collection order is kept;
+- how pytest-xdist hands tests out (``--dist loadgroup`` in pyproject.toml: a worker is given
+  the next test whenever it has fewer than two to go). ``slow`` tests start first, so that no
+  long test is the last one handed out (it would keep one core busy while the other had
+  nothing left to do); within each group the collection order is kept. The tests of a module
+  that share a module-scoped fixture, and the tests that use one of ``ONE_WORKER_FIXTURES``,
+  go to one worker (an ``xdist_group``), so that the fixture is made once, not once per
+  worker;
 - ``collected_test_ids``: every test this run collected, before ``-m``/``-k`` deselected any
   (test_style checks the docs' citations against it instead of collecting the suite again);
 - ``chromium``: one headless Chromium per test process for the browser tests;
@@ -32,10 +36,32 @@ SLOW_TEST_S = float(os.environ.get("RX150LAB_SLOW_TEST_S", "5"))
 _COLLECTED = pytest.StashKey[frozenset]()
 
 
+#: Session fixtures whose users should share one worker (a browser start-up each otherwise).
+ONE_WORKER_FIXTURES = {"chromium"}
+
+
+def _group(item) -> str | None:
+    """The xdist group of ``item``: the fixture it shares with others on one worker, if any."""
+    if item.get_closest_marker("xdist_group") is not None:
+        return None   # the test file chose
+    defs = getattr(item, "_fixtureinfo", None)
+    for name in item.fixturenames:
+        if name in ONE_WORKER_FIXTURES:
+            return name
+        fixturedefs = defs.name2fixturedefs.get(name) if defs is not None else None
+        if fixturedefs and fixturedefs[-1].scope == "module":
+            return item.nodeid.split("::", 1)[0]
+    return None
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
-    # tryfirst: before -m and -k deselect anything
+    # tryfirst: before -m and -k deselect anything, and before xdist reads the groups
     config.stash[_COLLECTED] = frozenset(item.nodeid for item in items)
+    for item in items:
+        group = _group(item)
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)   # stable
 
 
