@@ -16,6 +16,12 @@ from pathlib import Path
 import nbformat
 import numpy as np
 import pytest
+from browser import (
+    SCENE_JS,
+    chromium_path,
+    jupyterlab,
+    open_notebook,
+)
 from PIL import Image
 
 from rx150lab import Arm
@@ -24,13 +30,6 @@ from rx150lab.model import RX150
 from rx150lab.trajectory import joint_trajectory
 from rx150lab.viewer import Viewer
 from rx150lab.viewer import scene as S
-from rx150lab.viewer.browser import (
-    SCENE_JS,
-    chromium_path,
-    jupyterlab,
-    launch_chromium,
-    open_notebook,
-)
 
 SCRIPT = Path(sys.executable).with_name("rx150lab")
 
@@ -50,10 +49,9 @@ def _no_env_mode(monkeypatch):
     monkeypatch.delenv("RX150LAB_VIEWER", raising=False)
 
 
-@pytest.fixture(scope="module")
-def browser():
-    with launch_chromium() as b:
-        yield b
+@pytest.fixture
+def browser(chromium):
+    return chromium   # one Chromium per test process (conftest.py)
 
 
 @pytest.fixture
