@@ -20,7 +20,7 @@ import time
 import urllib.request
 from pathlib import Path
 
-from ..platform_support import detached, stop_detached
+from rx150lab.platform_support import detached, stop_detached
 
 __all__ = ["CHROMIUM_ARGS", "chromium_path", "launch_chromium", "jupyterlab", "free_port",
            "open_notebook", "this_python_kernelspec", "SCENE_JS"]
