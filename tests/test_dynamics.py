@@ -42,6 +42,10 @@ angles = arrays(float, N, elements=st.floats(-1.0, 1.0)).map(
 speeds = arrays(float, N, elements=st.floats(-3.0, 3.0))
 accels = arrays(float, N, elements=st.floats(-20.0, 20.0))
 payloads = st.sampled_from([0.0, 0.02, 0.05, 0.2])
+# Modern Robotics' MatrixExp6 takes a joint angle under 1e-6 rad as exactly 0 (NearZero): at
+# 4e-7 rad that moves the links' centres by ~1e-7 m, ~1e-6 N m of gravity torque. Angles that
+# close to 0 are put at 0 for the comparisons with it (0 itself is still drawn).
+mr_angles = angles.map(lambda q: np.where(np.abs(q) < 1e-5, 0.0, q))
 
 
 def _pin_model(payload: float = 0.0, finger: float = FINGER, placeholders: bool = False):
@@ -223,10 +227,9 @@ def _ftip(q, m):
 
 
 @settings(max_examples=30, deadline=None)
-@given(q=angles, qd=speeds, qdd=accels)
+@given(q=mr_angles, qd=speeds, qdd=accels)
 def test_matches_modern_robotics(mr_model, q, qd, qdd):
     Mlist, Glist, S = mr_model
-    # MR's MatrixExp6 takes a joint angle under 1e-6 rad as 0 (NearZero): about 1e-11 N m here
     tol = {"rtol": 1e-9, "atol": 1e-9}
     ref = mr.InverseDynamics(q, qd, qdd, G, np.zeros(6), Mlist, Glist, S)
     assert np.allclose(dyn.inverse_dynamics(q, qd, qdd), ref, **tol)
@@ -238,7 +241,7 @@ def test_matches_modern_robotics(mr_model, q, qd, qdd):
 
 
 @settings(max_examples=30, deadline=None)
-@given(q=angles, m=st.floats(0.0, 0.5))
+@given(q=mr_angles, m=st.floats(0.0, 0.5))
 def test_a_static_payload_is_modern_robotics_ftip(mr_model, q, m):
     Mlist, Glist, S = mr_model
     ref = mr.InverseDynamics(q, np.zeros(N), np.zeros(N), G, _ftip(q, m), Mlist, Glist, S)
