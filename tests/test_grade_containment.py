@@ -281,7 +281,7 @@ def test_a_fork_bomb_costs_its_own_cell_only(hostile):
     bomb = rows["fork_bomb"]
     # ticks_to_degrees (2) before the bomb, fk_2link (5) after it: the cell is all it costs
     assert float(bomb["score"]) == 7.0, bomb
-    assert "code cell 2" in bomb["message"], bomb
+    assert "cell 2 ('import os" in bomb["message"], bomb   # cells counted as JupyterLab shows them
     assert not _named("rx150bomb"), "a fork bomb's process outlived the grader"
 
 
