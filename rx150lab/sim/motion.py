@@ -83,8 +83,13 @@ class ServoMotion:
     arm reads it, and sets it only through ``end_step``) and ``_vel`` (shaft ticks and ticks/s),
     ``_motion`` (the planned move or None), ``_blocked`` / ``_push_dir`` (held by an obstacle),
     ``_t`` (the time it has been brought up to), and the register file ``_mem``; for a servo in
-    an arm, ``_owner_step`` (the arm's step) and ``on_fault``.
+    an arm, ``_owner_step`` (the arm's step) and ``on_fault``. ``input_voltage_v`` and
+    ``temperature_c`` are what Present Input Voltage and Present Temperature report (a steady
+    bench supply and a cool servo unless ``SimServo.set_conditions`` says otherwise).
     """
+
+    input_voltage_v: float = _INPUT_VOLTAGE_V
+    temperature_c: float = _TEMPERATURE_C
 
     @property
     def _reg_sign(self) -> float:
@@ -278,8 +283,8 @@ class ServoMotion:
             int((now - self._boot) * 1000) % 32768, int(moving), status,
             max(-limit, min(limit, pwm)), effort, _clamp32(round(vel_units)),
             _clamp32(round(present)), _clamp32(round(reg_sign * tv / _VU)),
-            _clamp32(round(self._to_reg(tp))), round(_INPUT_VOLTAGE_V / VOLTAGE_UNIT_V),
-            _TEMPERATURE_C)
+            _clamp32(round(self._to_reg(tp))), round(self.input_voltage_v / VOLTAGE_UNIT_V),
+            round(self.temperature_c))
 
     def _v_cap(self) -> float:
         """Fastest the servo turns (ticks/s): no-load speed or Velocity Limit, the lower."""

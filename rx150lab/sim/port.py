@@ -39,8 +39,8 @@ class _Pending:
         self.data, self.start, self.byte_s, self.taken = data, start, byte_s, 0
 
     def arrived(self, now: float) -> int:
-        if self.byte_s <= 0:
-            return len(self.data)
+        if self.byte_s <= 0:  # unpaced: all at once, once the USB latency (if any) is over
+            return len(self.data) if now >= self.start else 0
         n = int((now - self.start) / self.byte_s + 1e-6)  # tolerate float rounding
         return max(0, min(len(self.data), n))
 
@@ -127,14 +127,13 @@ class SimPortHandler(sdk.PortHandler):
             length = arguments.integer(length, "length")
         if not self.is_open:
             return b""
-        now = time.monotonic() if self.pace_wire else 0.0  # unpaced replies are all there
+        now = time.monotonic()
         out = b""  # bytes: usually one slice of one reply, returned without a copy
         with self._lock:
             rx = self._rx
             while rx and len(out) < length:
                 seg = rx[0]
-                n = min(seg.arrived(now) if seg.byte_s > 0 else len(seg.data),
-                        seg.taken + length - len(out))
+                n = min(seg.arrived(now), seg.taken + length - len(out))
                 out += seg.data[seg.taken:n]
                 seg.taken = n
                 if n < len(seg.data):
@@ -155,7 +154,8 @@ class SimPortHandler(sdk.PortHandler):
         byte_s = BITS_PER_BYTE / self.baudrate / self._speed if self.pace_wire else 0.0
         with self._lock:
             # The line is half duplex: a reply starts after the request and after earlier replies.
-            t = max(now, self._line_free_at) + len(data) * byte_s
+            t = max(now, self._line_free_at) + len(data) * byte_s \
+                + getattr(self.bus, "usb_latency_s", 0.0)
             spoil = any(self._faults.values())
             for reply in replies:
                 payload = self._apply_faults(bytes(reply.data)) if spoil else bytes(reply.data)
@@ -228,11 +228,12 @@ class SimPortHandler(sdk.PortHandler):
 
 
 def open_sim_port(baud_rate: int = 1_000_000, *, bus=None, pace_wire: bool = False, clock=None,
-                  speed: float | None = None) -> SimPortHandler:
+                  speed: float | None = None, faults=()) -> SimPortHandler:
     """An opened ``SimPortHandler``: what ``rx150lab.dynamixel.open_port("sim", ...)`` returns.
 
     On ``bus`` (a ``SimBus``), or on a fresh simulated RX150 running on ``clock`` or, with
-    ``speed``, on a wall clock that many times faster than real time.
+    ``speed``, on a wall clock that many times faster than real time. ``faults`` (specs such
+    as ``"missing:4"``, see ``rx150lab.sim.faults``) are applied to the bus first.
 
     >>> open_sim_port(speed=10).bus.clock.speed
     10.0
@@ -253,6 +254,10 @@ def open_sim_port(baud_rate: int = 1_000_000, *, bus=None, pace_wire: bool = Fal
     elif clock is not None and clock is not bus.clock:
         raise ArgumentError("open_port('sim', bus=..., clock=...): the port runs on the bus's "
                             "clock; leave clock out")
+    if faults:
+        from .faults import apply_faults
+
+        apply_faults(bus, faults)
     port = SimPortHandler(bus, pace_wire=pace_wire)
     port.baudrate = baud_rate
     port.openPort()

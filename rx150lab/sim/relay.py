@@ -26,6 +26,9 @@ def relay(bus, data: bytes, baud: int, speed: float, pace_wire: bool,
         replies = bus.process(data, baud)
     except Exception as exc:  # noqa: BLE001 - a simulator bug must not kill the server
         return exc
+    latency = getattr(bus, "usb_latency_s", 0.0)
+    if replies and latency > 0 and stop.wait(latency):  # the adapter holds the reply back
+        return None
     for reply in replies:
         if pace_wire:
             t += (reply.return_delay_s + len(reply.data) * BITS_PER_BYTE / baud) / speed

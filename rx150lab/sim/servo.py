@@ -42,6 +42,7 @@ from .. import arguments
 from .. import servo_profile as profile
 from ..dynamixel import protocol as P
 from ..dynamixel.control_table import (
+    HARDWARE_ERROR_BITS,
     BAUD_RATES,
     EEPROM_LAST_ADDRESS,
     ControlTable,
@@ -79,6 +80,8 @@ __all__ = ["SimServo", "OVERLOAD_TIME_S", "MAX_POSITION_RAD"]
 
 #: the extended-position range, ±256 turns (rad): where a shaft may be put
 MAX_POSITION_RAD = 256 * 2 * math.pi
+#: Hardware Error Status bit values by name ("Overload" -> 32)
+HARDWARE_ERROR_BIT = {name: 1 << bit for bit, name in HARDWARE_ERROR_BITS.items()}
 
 
 class SimServo(ServoMotion):
@@ -326,10 +329,49 @@ class SimServo(ServoMotion):
         self._set("goal_position", round(self._to_reg(self.shaft_ticks)))
 
     def reboot(self) -> None:
-        """The Reboot instruction (or a power cycle): RAM defaults, hardware error cleared."""
+        """The Reboot instruction (or a power cycle): RAM defaults, hardware error cleared (and
+        latched again at once while the voltage or temperature is still out of its limits)."""
         now = self.clock.now()
         self.step(now)
         self._power_on(now)
+        self._check_conditions()
+
+    def set_conditions(self, input_voltage_v: float | None = None,
+                       temperature_c: float | None = None) -> None:
+        """Set the supply voltage (V) and internal temperature (°C) the servo measures. Outside
+        the Min/Max Voltage Limit the Input Voltage error latches; above the Temperature Limit
+        the Overheating error does (torque off, as the factory Shutdown says).
+
+        >>> from rx150lab.sim import ManualClock
+        >>> s = SimServo("XM430-W350", 1, ManualClock()); s.set_conditions(input_voltage_v=9.4)
+        >>> s.register("present_input_voltage"), s.hardware_error_status
+        (94, 1)
+        """
+        self.step(self.clock.now())
+        if input_voltage_v is not None:
+            self.input_voltage_v = arguments.real_scalar(input_voltage_v, "input_voltage_v",
+                                                         lo=0.0, hi=30.0, unit="V")
+        if temperature_c is not None:
+            self.temperature_c = arguments.real_scalar(temperature_c, "temperature_c",
+                                                       lo=-40.0, hi=150.0, unit="°C")
+        self._check_conditions()
+
+    def _check_conditions(self) -> None:
+        volts = round(self.input_voltage_v * 10)  # the limits' unit: 0.1 V
+        if not self._get("min_voltage_limit") <= volts <= self._get("max_voltage_limit"):
+            self._hardware_error(HARDWARE_ERROR_BIT["Input Voltage"])
+        if self.temperature_c > self._get("temperature_limit"):
+            self._hardware_error(HARDWARE_ERROR_BIT["Overheating"])
+
+    def latch_hardware_error(self, name: str) -> None:
+        """Latch a hardware error by its name in ``HARDWARE_ERROR_BITS`` ("Overload",
+        "Electrical Shock", ...), as the firmware does when it detects one: the Alert bit in
+        every status, torque off if Shutdown says so, cleared only by a reboot."""
+        if name not in HARDWARE_ERROR_BIT:
+            raise ValueError(f"{name!r} is not a hardware error; give one of "
+                             f"{', '.join(map(repr, HARDWARE_ERROR_BIT))}")
+        self.step(self.clock.now())
+        self._hardware_error(HARDWARE_ERROR_BIT[name])
 
     def check_factory_reset(self, mode: int) -> int:
         """Error code a Factory Reset would get: Access Error with torque on (EEPROM is locked),

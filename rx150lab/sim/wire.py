@@ -107,6 +107,9 @@ class SimBus:
         #: held while a packet is handled (or a World reads its arms): a pty relay thread, a
         #: second port and a viewer may all reach the servos at once
         self.lock = threading.RLock()
+        #: wall-clock seconds a USB adapter holds every reply before the host sees it (an FTDI
+        #: latency timer: 16 ms by default, 1 ms once set); the ports and servers add it
+        self.usb_latency_s = 0.0
 
     @property
     def servo_clock(self) -> BusTime:
@@ -138,6 +141,14 @@ class SimBus:
             self.add(s)
         self.arms.append(arm)
         return arm
+
+    def disconnect(self, servo: SimServo) -> None:
+        """Unplug a servo from the wire: it hears nothing and answers nothing (its arm still
+        carries it)."""
+        if not any(s is servo for s in self.servos):
+            raise ValueError(f"{servo!r} is not on this bus")
+        with self.lock:
+            self.servos = [s for s in self.servos if s is not servo]
 
     def find(self, servo_id: int, baud_rate: int | None = None) -> list[SimServo]:
         """Servos with this ID (at this baud rate, if given)."""

@@ -102,9 +102,11 @@ class World(Grasping):
     ``World()`` has one RX150 at the origin (IDs 1-6) on ``world.bus``, following the wall clock;
     ``World(speed=10)`` runs ten times faster than real time; ``World(clock=ManualClock())``
     moves only when told (tests). ``add_arm`` puts more arms in, ``add_block`` blocks.
+    ``World(faults=["missing:4"])`` sets the first arm up with faults to practise on
+    (``rx150lab.sim.faults``).
     """
 
-    def __init__(self, clock=None, speed: float = 1.0):
+    def __init__(self, clock=None, speed: float = 1.0, faults=()):
         speed = check_speed(speed)
         if clock is not None and speed != 1.0:
             raise WorldError("World(clock=..., speed=...): a clock you give sets its own speed "
@@ -118,6 +120,10 @@ class World(Grasping):
         self._boxes: dict[tuple[int, str], Box] = {}  # (id(arm), block) -> box in its base frame
         self._stepping = 0
         self.add_arm()
+        if faults:
+            from .faults import apply_faults
+
+            apply_faults(self.bus, faults)
 
     @property
     def lock(self) -> threading.RLock:
