@@ -85,12 +85,14 @@ def parse_fault(spec: str | Fault) -> Fault:
     """One fault spec ``KIND[:ID][=VALUE]`` -> a ``Fault``; a ``FaultSpecError`` says what is
     wrong with a spec that does not fit.
 
-    >>> parse_fault("baud:5=57600"), parse_fault("latency=16")
-    (Fault(kind='baud', servo_id=5, value=57600), Fault(kind='latency', servo_id=None, value=16.0))
+    >>> parse_fault("baud:5=57600")
+    Fault(kind='baud', servo_id=5, value=57600)
+    >>> str(parse_fault("latency=16"))
+    'latency=16'
     >>> parse_fault("baud:5")
     Traceback (most recent call last):
     ...
-    rx150lab.sim.faults.FaultSpecError: fault 'baud:5': baud needs a value: baud:ID=BPS, ...
+    rx150lab.sim.faults.FaultSpecError: fault 'baud:5': baud needs a value: baud:ID=BPS; ...
     """
     if isinstance(spec, Fault):
         return parse_fault(str(spec))
