@@ -46,9 +46,9 @@ from __future__ import annotations
 
 from importlib import import_module
 
+from ..body import ArmBody
 from ..servo_profile import Motion, plan_move, plan_velocity
 from .blocks import Block
-from ..body import ArmBody
 from .clock import MAX_SPEED, MIN_SPEED, ManualClock, WallClock
 from .eeprom import EepromFile, EepromFileError
 from .physics import LINK_MASSES_KG, MAX_PAYLOAD_KG, SUBSTEP_S, SimArm, table_collision

@@ -171,9 +171,9 @@ def apply_faults(target, faults: Iterable[str | Fault]) -> None:
     seen = set()
     for f in parsed:
         if (f.kind, f.servo_id) in seen:
-            raise FaultSpecError(f"fault {f}: {f.kind} is given twice for "
-                                 f"{'servo ' + str(f.servo_id) if f.servo_id is not None else 'the bus'}"
-                                 f"; give each kind once")
+            where = "the bus" if f.servo_id is None else f"servo {f.servo_id}"
+            raise FaultSpecError(f"fault {f}: {f.kind} is given twice for {where}; give each "
+                                 f"kind once")
         seen.add((f.kind, f.servo_id))
         if f.servo_id is not None and not bus.find(f.servo_id):
             ids = sorted({s.servo_id for s in bus.servos})

@@ -42,9 +42,9 @@ from .. import arguments
 from .. import servo_profile as profile
 from ..dynamixel import protocol as P
 from ..dynamixel.control_table import (
-    HARDWARE_ERROR_BITS,
     BAUD_RATES,
     EEPROM_LAST_ADDRESS,
+    HARDWARE_ERROR_BITS,
     ControlTable,
     Register,
     table_for,
