@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from .. import arguments
 from ..dynamixel import protocol as P
-from ..dynamixel.control_table import BAUD_RATES
+from ..dynamixel.arm_eeprom import expected_eeprom
 from ..model import RX150, ArmModel
 from .eeprom import EepromFile
 from .physics import SimArm
@@ -19,9 +19,6 @@ from .servo import SimServo
 from .wire import SimBus
 
 __all__ = ["simulated_rx150", "configure_eeprom"]
-
-_OPERATING_MODE = {"position": 3, "pwm": 16}
-_REVERSE_BIT, _TIME_BASED_BIT = 0x01, 0x04
 
 
 def configure_eeprom(servo: SimServo, joint: str, model: ArmModel = RX150) -> None:
@@ -37,17 +34,8 @@ def configure_eeprom(servo: SimServo, joint: str, model: ArmModel = RX150) -> No
     if joint not in model.all_servo_names:
         raise KeyError(f"{joint!r} is not a servo of the {model.name}; the servos are "
                        f"{', '.join(model.all_servo_names)}")
-    lo, hi = model.position_limit_ticks[joint]
-    time_based = joint in model.joint_names
-    servo.poke("baud_rate", next(k for k, v in BAUD_RATES.items() if v == model.baud_rate))
-    servo.poke("return_delay_time", model.return_delay_time)
-    servo.poke("drive_mode", (_REVERSE_BIT if model.reverse[joint] else 0)
-               | (_TIME_BASED_BIT if time_based else 0))
-    servo.poke("operating_mode", _OPERATING_MODE[model.operating_modes[joint]])
-    servo.poke("min_position_limit", lo)
-    servo.poke("max_position_limit", hi)
-    servo.poke("velocity_limit", model.velocity_limit_register[joint])
-    servo.poke("secondary_id", 255)
+    for name, value in expected_eeprom(joint, model).items():
+        servo.poke(name, value)
     servo.reboot()  # RAM to the power-on defaults of the new EEPROM
 
 
