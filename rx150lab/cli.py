@@ -544,6 +544,8 @@ def _delegate(module: str) -> tuple[Callable, Callable]:
 for _name, _help, _module in (
         ("demo", "pick and place a block with the simulated RX150, step by step",
          "rx150lab.demo"),
+        ("doctor", "find (and with --fix repair) what stops a lab session: port, latency, "
+                   "servos", "rx150lab.doctor"),
         ("lab", "copy the lab notebooks into your own folder and open them in JupyterLab",
          "rx150lab.labs"),
         ("release", "regenerate labs/ from solutions/ (--check: exit 1 if they differ)",

@@ -154,8 +154,9 @@ class SimPortHandler(sdk.PortHandler):
         byte_s = BITS_PER_BYTE / self.baudrate / self._speed if self.pace_wire else 0.0
         with self._lock:
             # The line is half duplex: a reply starts after the request and after earlier replies.
-            t = max(now, self._line_free_at) + len(data) * byte_s \
-                + getattr(self.bus, "usb_latency_s", 0.0)
+            t = max(now, self._line_free_at) + len(data) * byte_s
+            # the USB adapter holds what it receives (the wire itself is not slower)
+            latency = getattr(self.bus, "usb_latency_s", 0.0)
             spoil = any(self._faults.values())
             for reply in replies:
                 payload = self._apply_faults(bytes(reply.data)) if spoil else bytes(reply.data)
@@ -163,7 +164,7 @@ class SimPortHandler(sdk.PortHandler):
                 start = t + delay
                 t = start + len(reply.data) * byte_s
                 if payload:
-                    self._rx.append(_Pending(payload, start, byte_s))
+                    self._rx.append(_Pending(payload, start + latency, byte_s))
             self._line_free_at = t
         return len(data)
 
