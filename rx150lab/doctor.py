@@ -86,6 +86,8 @@ class Finding:
     what: str
     fix: str = ""
     repair: tuple | None = field(default=None, compare=False, repr=False)
+    #: a measurement behind the finding (the round trip's ms)
+    measured_ms: float | None = field(default=None, compare=False, repr=False)
 
     def describe(self) -> str:
         """The finding as the doctor prints it."""
@@ -195,19 +197,22 @@ def check_round_trip(bus: ServoBus, servo_id: int, pings: int = PINGS,
         times.append((time.perf_counter() - t) * 1000)
     ms = statistics.median(times)
     if ms <= ROUND_TRIP_LIMIT_MS:
-        return [Finding(OK, None, None, f"ping round trip {ms:.1f} ms (median of {pings})")]
+        return [Finding(OK, None, None, f"ping round trip {ms:.1f} ms (median of {pings})",
+                        measured_ms=ms)]
     return [Finding(PROBLEM, None, None, f"ping round trip {ms:.1f} ms (median of {pings}): the "
                     f"USB adapter holds every reply (a latency timer above 1 ms)",
                     "set the latency timer to 1 ms: " + _LATENCY_HELP[_os_name()],
-                    repair=("latency",) if timer else None)]
+                    repair=("latency",) if timer else None, measured_ms=ms)]
 
 
 # -- the servos ---------------------------------------------------------------------------------
 
-def check_servos(bus: ServoBus, model: ArmModel = RX150) -> list[Finding]:
-    """Every servo of the arm at every baud rate, then each answering one's registers."""
+def check_servos(bus: ServoBus, model: ArmModel = RX150,
+                 timeout_ms: float | None = None) -> list[Finding]:
+    """Every servo of the arm at every baud rate, then each answering one's registers.
+    ``timeout_ms`` is how long a silent ID is waited for (None: the port's packet timeout)."""
     arm_baud = model.baud_rate
-    hits = bus.scan(SCAN_IDS, "all", retries=1)
+    hits = bus.scan(SCAN_IDS, "all", retries=1, timeout_ms=timeout_ms)
     findings: list[Finding] = []
     by_id: dict[int, list] = {}
     for h in hits:
@@ -357,11 +362,17 @@ def diagnose(name: str = "sim", faults: Sequence = (), fix: bool = False,
         findings = []
     findings += check_latency_timer(name, fix)
     bus = ServoBus(port, baud_rate=model.baud_rate, model=model)
-    servos = check_servos(bus, model)
-    findings += servos
-    answering = [f.servo_id for f in servos if f.severity == OK and f.servo_id is not None]
+    # The round trip first, to one of the arm's servos that answers: it sets how long a scan
+    # waits for a silent ID (a few round trips, not the SDK's 34 ms: a scan of every baud rate
+    # then takes seconds, not minutes).
+    first = bus.scan(sorted(model.servo_ids.values()), retries=1)
+    timeout_ms = None
+    answering = [h.servo_id for h in first if not h.garbled]
     if answering:
-        findings += check_round_trip(bus, answering[0], timer=_usb_tty(name) is not None)
+        trip = check_round_trip(bus, answering[0], timer=_usb_tty(name) is not None)
+        timeout_ms = min(1000.0, max(5.0, 3 * trip[0].measured_ms))
+        findings += trip
+    findings += check_servos(bus, model, timeout_ms)
     if fix and any(f.repair for f in findings):
         done = repair(ServoBus(port, baud_rate=model.baud_rate, model=model), name, findings)
         again, status = diagnose(name, model=model, port=port)
