@@ -227,6 +227,10 @@ def check_servos(bus: ServoBus, model: ArmModel = RX150,
                 f"(a free ID), plug the arm back; the doctor never changes IDs itself"))
             continue
         here = [h for h in mine if h.baud_rate == arm_baud]
+        if not here:  # once more with the port's full timeout: a reply late on a loaded host
+            here = bus.scan([sid], retries=2)
+            if any(h.garbled for h in here):
+                here = []
         if not here:
             other = [h.baud_rate for h in mine]
             if other:
