@@ -48,8 +48,9 @@ __all__ = ["Finding", "diagnose", "check_port", "check_latency_timer", "check_ro
 PROBLEM, ADVICE, OK = "problem", "advice", "ok"
 #: IDs looked for at every baud rate (the arm's, a factory-fresh servo's 1, and re-IDed ones)
 SCAN_IDS = range(0, 32)
-#: a ping round trip slower than this means the USB latency timer is not at 1 ms
-ROUND_TRIP_LIMIT_MS = 8.0
+#: a ping round trip slower than this means the USB latency timer is not at 1 ms (a U2D2
+#: at 1 ms answers a ping in about 1-2 ms; at the 16 ms default in 16 ms or more)
+ROUND_TRIP_LIMIT_MS = 12.0
 #: pings whose median is the round trip
 PINGS = 15
 NOMINAL_VOLTAGE_V = 12.0
@@ -212,7 +213,8 @@ def check_servos(bus: ServoBus, model: ArmModel = RX150,
     """Every servo of the arm at every baud rate, then each answering one's registers.
     ``timeout_ms`` is how long a silent ID is waited for (None: the port's packet timeout)."""
     arm_baud = model.baud_rate
-    hits = bus.scan(SCAN_IDS, "all", retries=1, timeout_ms=timeout_ms)
+    # no retries: a joint missing at the arm's rate is pinged again below
+    hits = bus.scan(SCAN_IDS, "all", retries=0, timeout_ms=timeout_ms)
     findings: list[Finding] = []
     by_id: dict[int, list] = {}
     for h in hits:
@@ -228,9 +230,9 @@ def check_servos(bus: ServoBus, model: ArmModel = RX150,
             continue
         here = [h for h in mine if h.baud_rate == arm_baud]
         if not here:  # once more with the port's full timeout: a reply late on a loaded host
-            here = bus.scan([sid], retries=2)
-            if any(h.garbled for h in here):
-                here = []
+            mine = bus.scan([sid], "all", retries=1)
+            here = [h for h in mine if h.baud_rate == arm_baud and not h.garbled]
+            mine = [h for h in mine if not h.garbled]
         if not here:
             other = [h.baud_rate for h in mine]
             if other:

@@ -49,7 +49,7 @@ def test_each_fault_is_found_with_its_servo_and_fix(fault):
     findings, status = diagnose("sim", faults=[fault])
     assert status == 1
     mine = [f for f in problems(findings) if f.servo_id == sid]
-    assert mine, [f.describe() for f in findings]
+    assert mine, [f.describe() for f in problems(findings)]
     assert all(f.joint == joint for f in mine)
     assert any(what in f.what for f in mine), [f.what for f in mine]
     assert any(fix in f.fix for f in mine), [f.fix for f in mine]
@@ -57,7 +57,7 @@ def test_each_fault_is_found_with_its_servo_and_fix(fault):
     others = {f.servo_id for f in problems(findings)} - {sid}
     assert others <= ({2, 3} if fault.startswith("voltage") else set())
     fixed, after = diagnose("sim", faults=[fault], fix=True)
-    assert after == (0 if fixable else 1), [f.describe() for f in fixed]
+    assert after == (0 if fixable else 1), [f.describe() for f in problems(fixed)]
 
 
 def test_latency_is_measured_and_explained():
@@ -74,7 +74,7 @@ def test_several_faults_in_one_run():
     assert {f.servo_id for f in problems(findings)} == {4, 5, 6}
     fixed, after = diagnose("sim", faults=["rdt:6=250", "baud:5=57600", "mode:2=velocity"],
                             fix=True)
-    assert after == 0, [f.describe() for f in fixed]
+    assert after == 0, [f.describe() for f in problems(fixed)]
 
 
 def test_a_hot_servo_is_not_rebooted():
@@ -132,12 +132,12 @@ def test_doctor_over_a_pty_served_by_rx150lab_sim(faults, before, after):
         path = _read_line(proc.stdout, 20).strip()
         assert re.fullmatch(r"/dev/pts/\d+", path), path
         findings, status = diagnose(path)
-        assert status == before, [f.describe() for f in findings]
+        assert status == before, [f.describe() for f in problems(findings)]
         if faults:
             assert {f.servo_id for f in problems(findings)} == {
                 int(f.split(":")[1].split("=")[0]) for f in faults}
             fixed, status = diagnose(path, fix=True)
-            assert status == after, [f.describe() for f in fixed]
+            assert status == after, [f.describe() for f in problems(fixed)]
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=10) == 0
     finally:
