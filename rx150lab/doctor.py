@@ -50,7 +50,7 @@ PROBLEM, ADVICE, OK = "problem", "advice", "ok"
 SCAN_IDS = range(0, 32)
 #: a ping round trip slower than this means the USB latency timer is not at 1 ms (a U2D2
 #: at 1 ms answers a ping in about 1-2 ms; at the 16 ms default in 16 ms or more)
-ROUND_TRIP_LIMIT_MS = 12.0
+ROUND_TRIP_LIMIT_MS = 8.0
 #: pings whose median is the round trip
 PINGS = 15
 NOMINAL_VOLTAGE_V = 12.0
@@ -189,19 +189,22 @@ def check_latency_timer(name: str, fix: bool = False) -> list[Finding]:
 
 def check_round_trip(bus: ServoBus, servo_id: int, pings: int = PINGS,
                      timer: bool = False) -> list[Finding]:
-    """The median ping round trip to ``servo_id`` (wall time; the USB latency shows here).
+    """The ping round trip to ``servo_id``, ``pings`` times (wall time; the USB latency shows
+    here): a problem when even the fastest is slower than ``ROUND_TRIP_LIMIT_MS``.
     ``timer``: the port has a Linux latency_timer file that ``--fix`` can set."""
     times = []
     for _ in range(pings):
         t = time.perf_counter()
         bus.ping(servo_id)
         times.append((time.perf_counter() - t) * 1000)
-    ms = statistics.median(times)
-    if ms <= ROUND_TRIP_LIMIT_MS:
-        return [Finding(OK, None, None, f"ping round trip {ms:.1f} ms (median of {pings})",
-                        measured_ms=ms)]
-    return [Finding(PROBLEM, None, None, f"ping round trip {ms:.1f} ms (median of {pings}): the "
-                    f"USB adapter holds every reply (a latency timer above 1 ms)",
+    # The latency timer delays every reply, the fastest too; a busy host only slows some, so
+    # the fastest decides and the median is what a control loop sees.
+    ms, fastest = statistics.median(times), min(times)
+    said = f"ping round trip {ms:.1f} ms (median of {pings}, fastest {fastest:.1f} ms)"
+    if fastest <= ROUND_TRIP_LIMIT_MS:
+        return [Finding(OK, None, None, said, measured_ms=ms)]
+    return [Finding(PROBLEM, None, None, f"{said}: the USB adapter holds every reply (a latency "
+                    f"timer above 1 ms)",
                     "set the latency timer to 1 ms: " + _LATENCY_HELP[_os_name()],
                     repair=("latency",) if timer else None, measured_ms=ms)]
 
