@@ -133,15 +133,17 @@ def reopen_port(port: sdk.PortHandler) -> None:
 
 
 def open_port(name: str = "sim", baud_rate: int = 1_000_000, *, bus=None,
-              pace_wire: bool = False, clock=None, speed: float | None = None
-              ) -> sdk.PortHandler:
+              pace_wire: bool = False, clock=None, speed: float | None = None,
+              faults=()) -> sdk.PortHandler:
     """An opened port: ``"sim"`` for a simulated RX150, else a serial device ("/dev/ttyUSB0").
 
     ``bus`` puts the port on an existing ``SimBus`` (several ports, or arms, on one simulated
     bus; ``World().bus`` is the one of a simulated world); ``clock`` is the simulator's clock for
     a fresh one (a ``ManualClock`` for tests); ``speed`` runs a fresh simulator that many times
     faster than real time (``open_port("sim", speed=10)``: a 2 s move takes 0.2 s); ``pace_wire``
-    delivers replies at the wire speed. A real port that cannot be opened raises
+    delivers replies at the wire speed; ``faults`` set a fresh simulator up with faults to
+    practise on (``open_port("sim", faults=["missing:4"])``, see ``rx150lab.sim.faults``). A
+    real port that cannot be opened raises
     ``PortNotFound``, ``PortPermissionDenied`` or ``PortBusy``, saying what to do.
 
     >>> open_port("/dev/does-not-exist")  # doctest: +ELLIPSIS
@@ -161,6 +163,11 @@ def open_port(name: str = "sim", baud_rate: int = 1_000_000, *, bus=None,
     if speed is not None and opener is None:
         raise ArgumentError(f"speed: {name!r} is a real port, and real servos move in real time; "
                             f"speed is for open_port('sim', speed=...)")
+    if faults and opener is None:
+        raise ArgumentError(f"faults: {name!r} is a real port; faults are for open_port('sim', "
+                            f"faults=[...])")
     if opener is not None:  # "sim": the simulated RX150, wired in by the package above this layer
-        return opener(int(baud_rate), bus=bus, pace_wire=pace_wire, clock=clock, speed=speed)
+        extra = {"faults": faults} if faults else {}
+        return opener(int(baud_rate), bus=bus, pace_wire=pace_wire, clock=clock, speed=speed,
+                      **extra)
     return _open_real(name, baud_rate)
