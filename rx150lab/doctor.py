@@ -409,8 +409,8 @@ def configure(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the doctor; print every finding; the exit status."""
     if args.fault and args.port != "sim":
-        print("error: --fault sets up a simulated arm: use it with --port sim", file=sys.stderr)
-        return 2
+        args.parser.error(f"--fault sets up a simulated arm: use it with --port sim, not "
+                          f"--port {args.port}")
     findings, status = diagnose(args.port, args.fault, args.fix)
     for f in findings:
         print(f.describe())

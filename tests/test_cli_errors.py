@@ -91,6 +91,10 @@ TABLE = [
     (["sim", "--eeprom", "{dir}"], USAGE, "is a folder: give a file"),
     (["sim", "--port", "/dev/ttyUSB0"], USAGE, "unrecognized arguments: --port"),
     (["sim", "extra"], USAGE, "unrecognized arguments: extra"),
+    (["sim", "--fault", "bogus:1"], USAGE, "'bogus' is not a fault kind"),
+    # doctor
+    (["doctor", "--fault", "rdt:6=999"], USAGE, "is not a Return Delay Time register value"),
+    (["doctor", "--port", "/dev/ttyS0", "--fault", "missing:4"], USAGE, "use it with --port sim"),
     # demo (the simulated pick and place)
     (["demo", "--speed", "0"], USAGE, "'0' is not a speed"),
     (["demo", "--speed", "nan"], USAGE, "'nan' is not a speed"),
