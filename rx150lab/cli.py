@@ -474,25 +474,9 @@ def _configure_sim(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tcp", metavar="PORT", type=_tcp_port, default=None,
                    help="serve on 127.0.0.1:PORT instead of a pseudo-terminal (Windows; e.g. "
                         "8150, 0 for any free port); open it as socket://127.0.0.1:PORT")
-    add_fault_option(p)
+    from .sim.faults import add_fault_argument
 
-
-def add_fault_option(p: argparse.ArgumentParser) -> None:
-    """``--fault KIND[:ID][=VALUE]``, repeatable (``rx150lab sim`` and ``doctor --port sim``)."""
-    from .sim.faults import FAULT_FORMS
-
-    p.add_argument("--fault", metavar="KIND[:ID][=VALUE]", action="append", default=[],
-                   type=_fault, help="set the simulated arm up with a fault to practise on "
-                                     "(repeatable): " + ", ".join(FAULT_FORMS.values()))
-
-
-def _fault(text: str):
-    from .sim.faults import FaultSpecError, parse_fault
-
-    try:
-        return parse_fault(text)
-    except FaultSpecError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+    add_fault_argument(p)
 
 
 def _tcp_port(text: str) -> int:

@@ -395,7 +395,7 @@ def diagnose(name: str = "sim", faults: Sequence = (), fix: bool = False,
 
 def configure(p: argparse.ArgumentParser) -> None:
     """``rx150lab doctor``'s options."""
-    from .cli import add_fault_option
+    from .sim.faults import add_fault_argument
 
     p.add_argument("--port", default="sim",
                    help="the U2D2's port (COM5, /dev/ttyUSB0, /dev/ttyDXL, socket://HOST:PORT) "
@@ -403,7 +403,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fix", action="store_true",
                    help="repair what software can (baud rate, modes, Return Delay Time, "
                         "limits, reboot a latched error, the latency timer) and check again")
-    add_fault_option(p)
+    add_fault_argument(p)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -25,6 +25,7 @@ methods, so every fault shows over the wire exactly as a real servo would show i
 
 from __future__ import annotations
 
+import argparse
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -34,7 +35,8 @@ from ..dynamixel.protocol import MAX_ID
 from .servo import SimServo
 from .wire import SimBus
 
-__all__ = ["Fault", "FaultSpecError", "parse_fault", "apply_faults", "FAULT_FORMS",
+__all__ = ["Fault", "FaultSpecError", "parse_fault", "apply_faults", "add_fault_argument",
+           "FAULT_FORMS",
            "HARDWARE_ERROR_KINDS", "MODE_NAMES"]
 
 #: every kind and its form, as the help and the error messages show them
@@ -214,3 +216,17 @@ def _apply(bus: SimBus, f: Fault) -> None:
         servo.reboot()
     elif f.kind == "rdt":
         servo.poke("return_delay_time", f.value)
+
+
+def add_fault_argument(p: argparse.ArgumentParser) -> None:
+    """``--fault KIND[:ID][=VALUE]``, repeatable (``rx150lab sim``, ``rx150lab doctor``): a bad
+    spec is a usage error that says what is wrong."""
+    def fault(text: str) -> Fault:
+        try:
+            return parse_fault(text)
+        except FaultSpecError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    p.add_argument("--fault", metavar="KIND[:ID][=VALUE]", action="append", default=[],
+                   type=fault, help="set the simulated arm up with a fault to practise on "
+                                    "(repeatable): " + ", ".join(FAULT_FORMS.values()))
