@@ -474,6 +474,9 @@ def _configure_sim(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tcp", metavar="PORT", type=_tcp_port, default=None,
                    help="serve on 127.0.0.1:PORT instead of a pseudo-terminal (Windows; e.g. "
                         "8150, 0 for any free port); open it as socket://127.0.0.1:PORT")
+    from .sim.faults import add_fault_argument
+
+    add_fault_argument(p)
 
 
 def _tcp_port(text: str) -> int:
@@ -499,6 +502,11 @@ def _sim(args: argparse.Namespace) -> int:
     clock = WallClock(speed=args.speed)
     bus = simulated_rx150(clock=clock, eeprom_path=args.eeprom) if args.eeprom else \
         simulated_rx150(clock=clock)
+    if args.fault:
+        from .sim.faults import apply_faults
+
+        apply_faults(bus, args.fault)
+        print("Faults to practise on: " + ", ".join(map(str, args.fault)), file=sys.stderr)
     return serve_until_stopped(bus, args.tcp, args.speed)
 
 
@@ -520,6 +528,8 @@ def _delegate(module: str) -> tuple[Callable, Callable]:
 for _name, _help, _module in (
         ("demo", "pick and place a block with the simulated RX150, step by step",
          "rx150lab.demo"),
+        ("doctor", "find (and with --fix repair) what stops a lab session: port, latency, "
+                   "servos", "rx150lab.doctor"),
         ("lab", "copy the lab notebooks into your own folder and open them in JupyterLab",
          "rx150lab.labs"),
         ("release", "regenerate labs/ from solutions/ (--check: exit 1 if they differ)",
