@@ -39,8 +39,8 @@ _PROOF = ("import numpy, IPython.core.interactiveshell, rx150lab.grading.sandbox
 
 
 def interpreter_paths() -> list[str]:
-    """The interpreter and the folders it reads code from (``sandbox.python_paths``)."""
-    from .sandbox import python_paths
+    """The interpreter and the folders it reads code from (``readable.python_paths``)."""
+    from .readable import python_paths
 
     return [os.path.realpath(sys.executable), *python_paths()]
 

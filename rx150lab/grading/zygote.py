@@ -151,7 +151,7 @@ def main() -> None:
     if not os.environ.get("MPLCONFIGDIR"):  # the grader passes its own (and removes it)
         os.environ["MPLCONFIGDIR"] = tempfile.mkdtemp(prefix="rx150lab-mpl-")
     from . import namespaces, seccomp
-    from .sandbox import public_files
+    from .readable import public_files
 
     isolation = {"namespaces": namespaces.probe(), "seccomp": seccomp.probe()}
     t0 = time.perf_counter()
