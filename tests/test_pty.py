@@ -233,9 +233,9 @@ class _StuckBus:
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="counts fds in /proc (Linux)")
 def test_close_never_pulls_the_fds_from_under_a_busy_relay(monkeypatch):
-    from rx150lab.sim import pty as pty_module
+    from rx150lab.sim import relay as relay_module
 
-    monkeypatch.setattr(pty_module, "_JOIN_TIMEOUT_S", 0.05)
+    monkeypatch.setattr(relay_module, "JOIN_TIMEOUT_S", 0.05)
     fds = open_fds()
     bus = _StuckBus()
     server = serve_pty(bus)

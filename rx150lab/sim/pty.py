@@ -47,14 +47,12 @@ except ImportError as exc:  # Windows
 
 from .. import arguments
 from .clock import speed_of
-from .relay import relay
+from .relay import RelayServer, relay
 
 __all__ = ["PtyServer", "serve_pty", "read_baud_rate", "DEFAULT_BAUD_RATE"]
 
 #: What the relay assumes when the program's baud rate cannot be read (the RX150's rate).
 DEFAULT_BAUD_RATE = 1_000_000
-#: how long ``close`` waits for the relay thread (it wakes at once; this bounds a stuck one)
-_JOIN_TIMEOUT_S = 10.0
 
 # struct termios2 (asm-generic): 4 x u32 flags, c_line, c_cc[19], then c_ispeed and c_ospeed.
 _TERMIOS2 = struct.Struct("4I B 19s 2I")
@@ -103,7 +101,7 @@ def _close_fds(fds: list[int]) -> None:
             pass
 
 
-class PtyServer:
+class PtyServer(RelayServer):
     """A simulated bus behind ``path`` (``/dev/pts/N``) until ``close()``.
 
     ``baud_rate`` is the rate the relay last used; ``errors`` collects exceptions the simulator
@@ -153,15 +151,6 @@ class PtyServer:
         if self._stop.is_set():
             return self.baud_rate  # closed: the fd number may already belong to another file
         return read_baud_rate(self._master) or DEFAULT_BAUD_RATE
-
-    @property
-    def running(self) -> bool:
-        return self._thread.is_alive()
-
-    @property
-    def closed(self) -> bool:
-        """True once ``close()`` has run (the relay stopped, the fds closed or closing)."""
-        return self._stop.is_set()
 
     def _run(self) -> None:
         try:
@@ -217,29 +206,8 @@ class PtyServer:
                 self.errors.append(exc)
                 return
 
-    def close(self) -> None:
-        """Stop the relay and close the pty (programs that have it open see a hang-up).
-
-        Safe to call more than once, from any thread.
-        """
-        if self._stop.is_set():
-            return
-        self._stop.set()
-        try:
-            os.write(self._wake_w, b"x")
-        except OSError:
-            pass
-        if threading.current_thread() is not self._thread:
-            self._thread.join(timeout=_JOIN_TIMEOUT_S)
-        if not self._thread.is_alive():
-            self._release()
-        # else the relay is stuck inside the simulator; it closes the fds when it returns
-
-    def __enter__(self) -> PtyServer:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def _wake(self) -> None:
+        os.write(self._wake_w, b"x")
 
     def __repr__(self) -> str:
         state = "serving" if self.running else "closed"

@@ -14,7 +14,11 @@ from collections.abc import Callable
 
 from .wire import BITS_PER_BYTE
 
-__all__ = ["relay"]
+__all__ = ["relay", "RelayServer", "JOIN_TIMEOUT_S"]
+
+#: how long ``close()`` waits for a server's relay thread (s); a relay stuck inside the
+#: simulator past it closes the server's files itself when it returns
+JOIN_TIMEOUT_S = 10.0
 
 
 def relay(bus, data: bytes, baud: int, speed: float, pace_wire: bool,
@@ -39,3 +43,47 @@ def relay(bus, data: bytes, baud: int, speed: float, pace_wire: bool,
             return None
         write(bytes(reply.data))
     return None
+
+
+class RelayServer:
+    """What the pseudo-terminal and TCP servers share: a relay thread (``_thread``), a stop flag
+    (``_stop``), the release of their files (``_release``, run once) and ``_wake``, which wakes
+    the relay from its wait so that it sees the flag."""
+
+    _stop: threading.Event
+    _thread: threading.Thread
+    _release: Callable[[], None]
+
+    def _wake(self) -> None:
+        raise NotImplementedError
+
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive()
+
+    @property
+    def closed(self) -> bool:
+        """True once ``close()`` has run (the relay stopped, its files closed or closing)."""
+        return self._stop.is_set()
+
+    def close(self) -> None:
+        """Stop the relay and close what it serves on (a program that has it open sees a
+        hang-up or the connection close). Safe to call more than once, from any thread."""
+        if self._stop.is_set():
+            return
+        self._stop.set()
+        try:
+            self._wake()
+        except OSError:
+            pass
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout=JOIN_TIMEOUT_S)
+        if not self._thread.is_alive():
+            self._release()
+        # else the relay is stuck inside the simulator; it closes the files when it returns
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

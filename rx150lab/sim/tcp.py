@@ -31,14 +31,13 @@ import weakref
 
 from .. import arguments
 from .clock import speed_of
-from .relay import relay
+from .relay import RelayServer, relay
 
 __all__ = ["TcpServer", "serve_tcp", "DEFAULT_TCP_PORT", "LOOPBACK"]
 
 #: the port ``rx150lab sim --tcp`` suggests (any free one works; 0 picks one)
 DEFAULT_TCP_PORT = 8150
 LOOPBACK = "127.0.0.1"
-_JOIN_TIMEOUT_S = 10.0
 
 
 def _close_all(sockets: list[socket.socket]) -> None:
@@ -49,7 +48,7 @@ def _close_all(sockets: list[socket.socket]) -> None:
             pass
 
 
-class TcpServer:
+class TcpServer(RelayServer):
     """A simulated bus behind ``url`` (``socket://127.0.0.1:PORT``) until ``close()``.
 
     ``errors`` collects exceptions the simulator raised (the relay keeps serving); ``clients``
@@ -104,14 +103,6 @@ class TcpServer:
         self._thread = threading.Thread(target=self._serve, daemon=True,
                                         name=f"rx150lab tcp {self.port}")
         self._thread.start()
-
-    @property
-    def running(self) -> bool:
-        return self._thread.is_alive()
-
-    @property
-    def closed(self) -> bool:
-        return self._stop.is_set()
 
     def _serve(self) -> None:
         try:
@@ -172,25 +163,8 @@ class TcpServer:
         self._client.close()
         self._client = None
 
-    def close(self) -> None:
-        """Stop serving (a connected program sees the connection close). Safe to repeat."""
-        if self._stop.is_set():
-            return
-        self._stop.set()
-        try:
-            self._wake_w.send(b"x")
-        except OSError:
-            pass
-        if threading.current_thread() is not self._thread:
-            self._thread.join(timeout=_JOIN_TIMEOUT_S)
-        if not self._thread.is_alive():
-            self._release()
-
-    def __enter__(self) -> TcpServer:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def _wake(self) -> None:
+        self._wake_w.send(b"x")
 
     def __repr__(self) -> str:
         state = "serving" if self.running else "closed"
