@@ -474,7 +474,7 @@ def _configure_sim(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tcp", metavar="PORT", type=_tcp_port, default=None,
                    help="serve on 127.0.0.1:PORT instead of a pseudo-terminal (Windows; e.g. "
                         "8150, 0 for any free port); open it as socket://127.0.0.1:PORT")
-    from .sim.faults import add_fault_argument
+    from .sim import add_fault_argument
 
     add_fault_argument(p)
 
@@ -493,8 +493,7 @@ def _tcp_port(text: str) -> int:
 @command("sim", "serve a simulated RX150 on a pseudo-terminal, or --tcp PORT (prints where)",
          _configure_sim, servo_options=False)
 def _sim(args: argparse.Namespace) -> int:
-    from .sim import WallClock, simulated_rx150
-    from .sim.serving import NO_PTY_HELP, can_serve, serve_until_stopped
+    from .sim import NO_PTY_HELP, WallClock, can_serve, serve_until_stopped, simulated_rx150
 
     if not can_serve(args.tcp):
         print(f"error: {NO_PTY_HELP}", file=sys.stderr)
@@ -503,7 +502,7 @@ def _sim(args: argparse.Namespace) -> int:
     bus = simulated_rx150(clock=clock, eeprom_path=args.eeprom) if args.eeprom else \
         simulated_rx150(clock=clock)
     if args.fault:
-        from .sim.faults import apply_faults
+        from .sim import apply_faults
 
         apply_faults(bus, args.fault)
         print("Faults to practise on: " + ", ".join(map(str, args.fault)), file=sys.stderr)

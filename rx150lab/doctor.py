@@ -395,7 +395,7 @@ def diagnose(name: str = "sim", faults: Sequence = (), fix: bool = False,
 
 def configure(p: argparse.ArgumentParser) -> None:
     """``rx150lab doctor``'s options."""
-    from .sim.faults import add_fault_argument
+    from .sim import add_fault_argument
 
     p.add_argument("--port", default="sim",
                    help="the U2D2's port (COM5, /dev/ttyUSB0, /dev/ttyDXL, socket://HOST:PORT) "

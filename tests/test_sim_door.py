@@ -60,9 +60,12 @@ def test_the_bus_layer_never_imports_the_simulator(path):
     assert not bad, f"{path.name} imports {bad}"
 
 
-@pytest.mark.parametrize("layer", ["arm", "check", "grading", "viewer"])
+@pytest.mark.parametrize("layer", ["arm", "check", "grading", "viewer", "kinematics", "ik",
+                                   "trajectory", "top"])
 def test_the_layers_above_use_only_the_door(layer):
-    for path in sorted((ROOT / layer).rglob("*.py")):
+    # "top": the package's own modules beside the packages (cli, doctor, demo, labs, ...)
+    paths = ROOT.glob("*.py") if layer == "top" else (ROOT / layer).rglob("*.py")
+    for path in sorted(paths):
         inside = [n for n in _imported(path) if n.startswith("rx150lab.sim.")
                   and n.split(".")[2] not in _door_names()]
         assert not inside, f"{path.relative_to(ROOT.parent)} imports {inside}, inside the simulator"

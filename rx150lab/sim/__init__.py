@@ -51,9 +51,11 @@ from ..servo_profile import Motion, plan_move, plan_velocity
 from .blocks import Block
 from .clock import MAX_SPEED, MIN_SPEED, ManualClock, WallClock
 from .eeprom import EepromFile, EepromFileError
+from .faults import Fault, FaultSpecError, add_fault_argument, apply_faults, parse_fault
 from .physics import LINK_MASSES_KG, MAX_PAYLOAD_KG, SUBSTEP_S, SimArm, table_collision
 from .port import SimPortHandler, open_sim_port
 from .rx150 import configure_eeprom, simulated_rx150
+from .serving import NO_PTY_HELP, can_serve, serve_until_stopped
 from .servo import OVERLOAD_TIME_S, SimServo
 from .wire import Reply, SimBus, overlap_on_wire
 from .world import UnknownBlock, World, WorldError
@@ -67,6 +69,8 @@ __all__ = [
     "Motion", "plan_move", "plan_velocity",
     "LINK_MASSES_KG", "MAX_PAYLOAD_KG", "OVERLOAD_TIME_S", "SUBSTEP_S",
     "PtyServer", "serve_pty",
+    "Fault", "FaultSpecError", "parse_fault", "apply_faults", "add_fault_argument",
+    "serve_until_stopped", "can_serve", "NO_PTY_HELP",
 ]
 
 # The pty server needs termios (Linux, macOS): loaded on first use, so that the simulator itself
