@@ -102,8 +102,13 @@ def test_lab01_in_jupyterlab_a_dragged_slider_moves_the_arm_in_the_view(tmp_path
 
             # the waist's slider and the gripper readout under the sliders
             slider = page.wait_for_selector(".widget-slider:has(.widget-label:has-text('waist'))")
+            # JupyterLab renders only the cells in view (content-visibility), and Run All may
+            # still scroll to the last cell after the view was brought into sight: bring the
+            # sliders there and wait for the readout to be drawn before reading it
+            slider.scroll_into_view_if_needed()
             readout = slider.query_selector(".widget-readout")
-            start = float(readout.inner_text())
+            page.wait_for_function("(r) => r.textContent.trim() !== ''", arg=readout)
+            start = float(readout.text_content())
             assert start == pytest.approx(start_deg, abs=0.5)    # the view shows the arm as is
             label = page.wait_for_selector(".widget-label:has-text('gripper centre at')")
             where_before = label.inner_text()
@@ -111,7 +116,7 @@ def test_lab01_in_jupyterlab_a_dragged_slider_moves_the_arm_in_the_view(tmp_path
             _drag(page, slider.query_selector(".noUi-handle"), 60)
             page.wait_for_function(f"(s) => Math.abs(parseFloat(s.textContent) - {start}) > 2",
                                    arg=readout, timeout=20_000)
-            target = float(readout.inner_text())
+            target = float(readout.text_content())
             # the arm turns (a 0.5 s move in real time) and the view follows it there
             page.wait_for_function(
                 f"(deg) => {{ const m = rx150labMatrix({view}, {SHOULDER!r});"

@@ -278,12 +278,15 @@ def test_in_jupyter_a_slider_moved_by_the_browser_moves_the_arm_and_the_view(bro
                                    f" rx150labNode(v, {SHOULDER!r}) !== null; }}")
             assert waist_in_page(page, second) == pytest.approx(0.6, abs=4e-3)
             handle = page.wait_for_selector(".widget-slider .noUi-handle")  # the waist's
-            start = float(page.query_selector_all(".widget-readout")[0].inner_text())
+            handle.scroll_into_view_if_needed()   # cells out of view are not drawn
+            page.wait_for_function("() => (document.querySelector('.widget-readout') || {})"
+                                   ".textContent?.trim()")
+            start = float(page.query_selector_all(".widget-readout")[0].text_content())
             assert start == pytest.approx(math.degrees(0.6), abs=0.3)
             drag(page, handle, 20)
             page.wait_for_function("(s) => parseFloat(document.querySelector("
                                    "'.widget-readout').textContent) > s + 1", arg=start)
-            readout = float(page.query_selector_all(".widget-readout")[0].inner_text())
+            readout = float(page.query_selector_all(".widget-readout")[0].text_content())
             page.wait_for_function(
                 f"(deg) => {{ const m = rx150labMatrix({frame}, {SHOULDER!r});"
                 f" return Math.abs(Math.atan2(m[1], m[0]) * 180 / Math.PI - deg) < 0.2; }}",
