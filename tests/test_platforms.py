@@ -186,13 +186,15 @@ def test_the_command_line(os_name, tmp_path):
         assert main(["--help"]) == 0
         for cmd in (["grade", "--help"], ["scan", "--ids", "1-6"], ["info", "2"],
                     ["lab", "--copy-only", "--dir", {str(labs)!r}],
-                    ["demo", "--speed", "max", "--html", {str(page)!r}]):
+                    ["demo", "--speed", "max", "--html", {str(page)!r}],
+                    ["doctor", "--port", "sim", "--fault", "rdt:6=250", "--fix"]):
             print("status", cmd[0], main(cmd))
     """, timeout=300))
     assert "usage: rx150lab" in out
-    for cmd in ("grade", "scan", "info", "lab", "demo"):
+    for cmd in ("grade", "scan", "info", "lab", "demo", "doctor"):
         assert f"status {cmd} 0" in out
     assert "6 servo(s) found" in out and "placed: block at" in out
+    assert "wrote return_delay_time = 0" in out and "The arm is ready." in out
     assert len(list(labs.glob("0[0-5]_*.ipynb"))) == 6
     assert page.stat().st_size > 10_000
 
