@@ -16,7 +16,6 @@ from browser import (
     SCENE_JS,
     chromium_path,
     jupyterlab,
-    launch_chromium,
     open_notebook,
 )
 
@@ -70,10 +69,14 @@ def student_env(monkeypatch):
         monkeypatch.delenv(name, raising=False)
 
 
-def test_lab01_in_jupyterlab_a_dragged_slider_moves_the_arm_in_the_view(tmp_path, student_env):
+def test_lab01_in_jupyterlab_a_dragged_slider_moves_the_arm_in_the_view(tmp_path, student_env,
+                                                                        chromium):
+    # the test process's one Chromium (conftest.py): a second Playwright in the same thread
+    # would refuse to start inside the first one's event loop
+    browser = chromium
     shutil.copy(LAB01, tmp_path / LAB01.name)   # JupyterLab autosaves: never into the repository
     before = _descendants(os.getpid())
-    with launch_chromium() as browser, jupyterlab(tmp_path) as url:
+    with jupyterlab(tmp_path) as url:
         context = browser.new_context(viewport={"width": 1280, "height": 960})
         context.set_default_timeout(60_000)
         page = context.new_page()
