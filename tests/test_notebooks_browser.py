@@ -33,6 +33,19 @@ pytestmark = [
 ]
 
 
+def _chromium_pid(pids: set[int]) -> int | None:
+    """The shared Chromium's main process among ``pids`` (its command line names no type)."""
+    for pid in sorted(pids):
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if cmd and b"chrom" in Path(cmd[0].decode(errors="replace")).name.encode() and \
+                not any(part.startswith(b"--type=") for part in cmd):
+            return pid
+    return None
+
+
 def _descendants(pid: int) -> set[int]:
     """Every live process below ``pid`` (from /proc, so nothing else is needed)."""
     parents = {}
@@ -140,5 +153,9 @@ def test_lab01_in_jupyterlab_a_dragged_slider_moves_the_arm_in_the_view(tmp_path
             raise
         finally:
             context.close()
-    left = {p for p in _descendants(os.getpid()) - before if Path(f"/proc/{p}").exists()}
+    # the shared Chromium (conftest.py) keeps its own helper processes until the session ends:
+    # what must not outlive the test is what it started, the JupyterLab server and its kernels
+    shared = _descendants(browser_pid) if (browser_pid := _chromium_pid(before)) else set()
+    left = {p for p in _descendants(os.getpid()) - before - shared
+            if Path(f"/proc/{p}").exists()}
     assert left == set(), f"processes left running: {left}"
