@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 from rx150lab.dynamixel import ServoBus, open_port  # noqa: E402
 from rx150lab.dynamixel import protocol as P  # noqa: E402
 from rx150lab.ik import analytic  # noqa: E402
-from rx150lab.sim import MAX_SPEED, SUBSTEP_S, ManualClock, World, simulated_rx150  # noqa: E402
+from rx150lab.sim import MAX_SPEED, SUBSTEP_S, ManualClock, World, physics, simulated_rx150  # noqa: E402
 
 MBPS = 1_000_000
 ALL = [1, 2, 3, 4, 5, 6]
@@ -134,8 +134,8 @@ def rounds(cases: dict, fn, repeat: int) -> dict[str, list[float]]:
 class Driver:
     """ServoBus on the world's bus; waits on Moving and Realtime Tick, never on the host clock."""
 
-    def __init__(self, world: World, moving_time: float = 0.5):
-        self.world, self.moving_time = world, moving_time
+    def __init__(self, world: World, moving_time: float = 0.5, poll_s: float = 0.01):
+        self.world, self.moving_time, self.poll_s = world, moving_time, poll_s
         self.bus = ServoBus(open_port("sim", bus=world.bus))
         self.bus.torque_on(ALL)
         self.bus.set_profile(ALL[:5], moving_time, 0.1)
@@ -146,7 +146,7 @@ class Driver:
         waited = 0
         while True:
             if self.manual:
-                self.world.clock.advance(0.01)
+                self.world.clock.advance(self.poll_s)
             now = int(self.bus.read(1, "realtime_tick"))
             waited += (now - start) % 32768
             start = now
@@ -162,9 +162,9 @@ class Driver:
         self.wait(1.0)
 
 
-def pick_and_place(world: World) -> np.ndarray:
+def pick_and_place(world: World, poll_s: float = 0.01) -> np.ndarray:
     world.add_block("red", (0.22, 0.0), size=0.04)
-    d = Driver(world)
+    d = Driver(world, poll_s=poll_s)
     z = 0.0306
     d.grip(250)
     for x, y, h in ((0.22, 0.0, z + 0.05), (0.22, 0.0, z)):
@@ -183,6 +183,28 @@ def timed_pick_and_place(speed: float) -> tuple[float, float, np.ndarray]:
     t0, s0 = time.perf_counter(), world.clock.now()
     pose = pick_and_place(world)
     return time.perf_counter() - t0, world.clock.now() - s0, pose
+
+
+def free_step_run(long_steps: bool) -> tuple[float, int, np.ndarray]:
+    """(CPU s, physics steps, final block pose) of the pick and place on ideal servos (as the
+    task checks run them), polled every 0.1 s of simulated time (as the Arm polls where waits
+    are free): with long steps where nothing is near, or every step 5 ms (as before them)."""
+    free, steps = physics.SimArm._free_until, [0]
+    original = physics.SimArm._substep
+
+    def counted(self, a, b, **kw):
+        steps[0] += 1
+        return original(self, a, b, **kw)
+
+    if not long_steps:
+        physics.SimArm._free_until = lambda self, t, now: t   # never free: 5 ms, checked
+    physics.SimArm._substep = counted
+    try:
+        t0 = time.process_time()
+        pose = pick_and_place(World(clock=ManualClock(), ideal_servos=True), poll_s=0.1)
+        return time.process_time() - t0, steps[0], pose
+    finally:
+        physics.SimArm._free_until, physics.SimArm._substep = free, original
 
 
 def main(argv=None) -> int:
@@ -220,6 +242,29 @@ def main(argv=None) -> int:
     runs = {s: [timed_pick_and_place(s) for _ in range(1 if s == 1.0 or args.quick else 3)]
             for s in speeds}
     ref = pick_and_place(World(clock=ManualClock()))
+    free = {True: [], False: []}
+    for _ in range(repeat * 2):
+        for long_steps in (False, True):   # in turn, so both see the same machine
+            free[long_steps].append(free_step_run(long_steps))
+    ratio = statistics.median(a[0] / b[0] for a, b in zip(free[True], free[False], strict=True))
+    moved = max(float(np.linalg.norm(a[2][:3, 3] - b[2][:3, 3]))
+                for a, b in zip(free[True], free[False], strict=True))
+    lines += [
+        "",
+        "The same pick and place on ideal servos (`World(ideal_servos=True)`, as the task checks "
+        "run) polled every 0.1 s of simulated time (as the Arm polls where waits are free): "
+        "with long steps (up to `FREE_STEP_S`, 20 ms, no contact checks) while no part can reach "
+        "an obstacle, against every step 5 ms and checked (as before them); in turn in each "
+        "round, median CPU.",
+        "",
+        "| physics steps | CPU per pick and place | physics steps taken | ratio | block moved |",
+        "|---|---|---|---|---|",
+        f"| 5 ms each | {_report.fmt_time(statistics.median(r[0] for r in free[False]))} | "
+        f"{free[False][0][1]} | 1.00 | - |",
+        f"| long where nothing is near | "
+        f"{_report.fmt_time(statistics.median(r[0] for r in free[True]))} | "
+        f"{free[True][0][1]} | {ratio:.2f} | {moved * 1000:.2f} mm |",
+    ]
     lines += [
         "",
         "A pick and place over the bus (ServoBus: 9 moves of 0.5 s and 3 gripper moves of 1 s, "

@@ -32,7 +32,8 @@ import numpy as np
 from .kinematics import chain_lengths, link_frames, planar_chain
 from .model import RX150, ArmModel, check_model
 
-__all__ = ["ArmBody", "BodyPose", "arm_body", "FINGER_PAD_HALF_HEIGHT_M", "BASE_RADIUS_M"]
+__all__ = ["ArmBody", "BodyPose", "arm_body", "point_segment_distance", "FINGER_PAD_HALF_HEIGHT_M",
+           "BASE_RADIUS_M"]
 
 # The gripper's horn (radius r) pushes each finger through an arm (length L): Interbotix's
 # finger distance d(θ) = r·sin θ + sqrt(L² - r²·cos² θ) (model.GripperGeometry.finger_position),
@@ -135,6 +136,13 @@ class ArmBody:
         self._r, self._L = g.horn_radius, g.arm_length
         #: how far a pad corner can be from fingers_link (m)
         self.pad_reach = self.pad_length + self.finger_max + self.pad_half_height
+        home = self.pose(np.zeros(model.n_joints), self.finger_max)
+        sh, el, wr, fl = (np.array(p) for p in home.links)
+        upper, fore, grip = (float(np.linalg.norm(b - a)) for a, b in
+                             ((sh, el), (el, wr), (wr, fl)))
+        self._chain = (upper, fore, grip)
+        #: how far (m) a pad corner can be from fingers_link
+        self.pad_extent = math.hypot(self.pad_length, self.finger_max, self.pad_half_height)
 
     def finger_m(self, horn_angle: float) -> float:
         """Finger distance from the centre (m) at a gripper horn angle (rad): the model's
@@ -240,7 +248,95 @@ class ArmBody:
         return None
 
 
+    def joint_reach(self, extent: float | None = None) -> tuple[float, ...]:
+        """How far (m) any part can be from each arm joint's axis, whatever the joints do, with
+        the parts past fingers_link within ``extent`` of it (default the pads'; more with a
+        block in the gripper): a turn of dq about joint i moves no part further than
+        ``joint_reach()[i] * |dq|``.
+
+        >>> [round(r, 3) for r in arm_body().joint_reach()]
+        [0.507, 0.507, 0.349, 0.199, 0.068]
+        """
+        e = self.pad_extent if extent is None else max(extent, self.pad_extent)
+        upper, fore, grip = self._chain
+        return (upper + fore + grip + e,) * 2 + (fore + grip + e, grip + e, e)
+
+    def joint_reach_at(self, pose: BodyPose, extent: float = 0.0) -> list[float]:
+        """How far (m) the parts of ``pose`` are from each arm joint (from its axis for the
+        waist), with a block carried within ``extent`` of fingers_link: a tighter
+        ``joint_reach`` for the pose as it stands. (The joints past joint i change these
+        distances by no more than they move the parts.)"""
+        sh, el, wr, fl = pose.links
+        corners = (*pose.pads[0], *pose.pads[1])
+        out = [max(max(math.hypot(p[0], p[1]) for p in (el, wr, *corners)),
+                   math.hypot(fl[0], fl[1]) + extent)]
+        for o, parts in ((sh, (el, wr)), (el, (wr,)), (wr, ())):
+            out.append(max(max(math.dist(o, p) for p in (*parts, *corners)),
+                           math.dist(o, fl) + extent))
+        out.append(max(self.pad_extent, extent))
+        return out
+
+    def column_distance(self, p) -> float:
+        """How far (m) the base-frame point ``p`` is from the base column (0 inside it)."""
+        return _point_rect_distance((math.hypot(p[0], p[1]), p[2]), self.base_radius,
+                                    self.base_height)
+
+    def pad_sphere(self, pose: BodyPose) -> tuple[tuple[float, float, float], float]:
+        """(centre, radius) of a ball that holds both pads of ``pose`` (m)."""
+        fl, ax = pose.links[3], pose.axes[0]
+        half = 0.5 * self.pad_length
+        return ((fl[0] + half * ax[0], fl[1] + half * ax[1], fl[2] + half * ax[2]),
+                math.hypot(half, pose.finger_m, self.pad_half_height))
+
+    def table_clearance(self, pose: BodyPose, row=None) -> float:
+        """How far (m) the lowest part of ``pose`` is above the table top (negative: below
+        it); ``row`` as for ``below_table``."""
+        points = pose.points()
+        if row is None:
+            return min(p[2] for p in points)
+        b0, b1, b2, b3 = row
+        return min(b0 * p[0] + b1 * p[1] + b2 * p[2] + b3 for p in points)
+
+    def column_clearance(self, pose: BodyPose) -> float:
+        """A lower bound on how far (m) the parts ``in_base_column`` checks (forearm, gripper,
+        pads) are from the base column; 0 when one may be in it. In the arm's plane the column
+        is a rectangle, and distance to it is distance in space."""
+        R, H = self.base_radius, self.base_height
+        plane = pose.plane
+        out = min(self.column_distance(c) for corners in pose.pads for c in corners)
+        for i in (1, 2):
+            a, b = plane[i], plane[i + 1]
+            if _segment_in_rect(a, b, R, H):
+                return 0.0
+            out = min(out, _point_rect_distance(a, R, H), _point_rect_distance(b, R, H),
+                      *(point_segment_distance(c, a, b)
+                        for c in ((-R, 0.0), (R, 0.0), (-R, H), (R, H))))
+        return max(out, 0.0)
+
+
 _PAD_NAMES = ("left finger", "right finger")
+
+
+def _point_rect_distance(p, half_width: float, height: float) -> float:
+    """Distance from the 2-D point p to the rectangle |r| <= half_width, 0 <= z <= height."""
+    dr = max(-half_width - p[0], 0.0, p[0] - half_width)
+    dz = max(-p[1], 0.0, p[1] - height)
+    return math.hypot(dr, dz)
+
+
+def point_segment_distance(p, a, b) -> float:
+    """Distance from the point p to the segment a-b (2-D or 3-D tuples).
+
+    >>> point_segment_distance((0.0, 1.0), (-1.0, 0.0), (1.0, 0.0))
+    1.0
+    >>> point_segment_distance((3.0, 4.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    5.0
+    """
+    d = [bk - ak for ak, bk in zip(a, b)]
+    w = [pk - ak for ak, pk in zip(a, p)]
+    dd = sum(x * x for x in d)
+    t = 0.0 if dd == 0.0 else max(0.0, min(1.0, sum(x * y for x, y in zip(w, d)) / dd))
+    return math.sqrt(sum((wk - t * dk) ** 2 for wk, dk in zip(w, d)))
 
 _BODIES: dict[int, ArmBody] = {}
 

@@ -119,6 +119,39 @@ class Motion:
                 return s.at(max(t, s.t0))
         return self.final_p, self.final_v  # unreachable: t < end lies inside a segment
 
+    def travel(self, t0: float, t1: float) -> float:
+        """How far the position goes over [t0, t1] (t0 <= t1), both ways counted: the
+        distance between its positions at the ends, the segment joins and any turn between
+        (a jump counted whole). The simulator bounds how far an arm's parts can move with it.
+
+        >>> m = plan_move(0.0, 0.0, 100.0, v_max=50.0, a_max=100.0)
+        >>> m.travel(0.0, 1.0), m.travel(0.5, 3.0)
+        (37.5, 87.5)
+        >>> plan_move(0.0, 10.0, -1.0, v_max=10.0, a_max=10.0).travel(0.0, 5.0)  # brakes, turns
+        11.0
+        """
+        times = [t0]
+        for s in self.segments:
+            for t in (s.t0, s.t1):
+                if t0 < t < t1:
+                    times.append(t)
+            if s.a != 0.0:
+                turn = s.t0 - s.v0 / s.a
+                if max(t0, s.t0) < turn < min(t1, s.t1):
+                    times.append(turn)
+        times.sort()
+        times.append(t1)
+        total, last = 0.0, self.sample(t0)[0]
+        for t in times[1:]:
+            for s in self.segments:   # a jump (a segment of no duration) at t
+                if s.t0 == s.t1 == t and t0 < t <= t1:
+                    total += abs(s.p0 - last)
+                    last = s.p0
+            p = self.sample(t)[0]
+            total += abs(p - last)
+            last = p
+        return total
+
     def states(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, velocity, acceleration) at the times ``t`` (an array), as ``sample``.
 

@@ -91,6 +91,37 @@ def test_loads_never_accepts_malformed_data_silently(data):
         pass
 
 
+_items = st.one_of(st.booleans(), st.integers(-2**62, 2**62), st.floats(allow_nan=False),
+                   st.just({"__float__": "nan"}), st.just([1]), st.just("1"))
+
+
+@settings(max_examples=300, derandomize=True)
+@given(st.sampled_from(["float64", "int64", "bool"]), st.lists(_items, max_size=6))
+def test_an_array_of_plain_items_is_read_as_item_by_item(dtype, items):
+    """Arrays whose items are all of their dtype's plain types are read in one go: the same
+    array, or the same refusal, as reading them one by one."""
+    from rx150lab.check import plain
+
+    data = {"__ndarray__": items, "dtype": dtype, "shape": [len(items)]}
+
+    def read(fast: bool):
+        saved = plain._PLAIN_ITEMS
+        plain._PLAIN_ITEMS = saved if fast else {k: set() for k in saved}
+        try:
+            return plain.from_plain(data)
+        except (PlainDataError, TypeError, ValueError, OverflowError) as exc:
+            return type(exc)
+        finally:
+            plain._PLAIN_ITEMS = saved
+
+    fast, slow = read(True), read(False)
+    if isinstance(slow, np.ndarray):
+        assert isinstance(fast, np.ndarray) and fast.dtype == slow.dtype
+        assert np.array_equal(fast, slow, equal_nan=True)
+    else:
+        assert fast is slow
+
+
 def test_loads_refuses_nan_literals_and_code():
     with pytest.raises(PlainDataError):
         loads("NaN")

@@ -99,7 +99,9 @@ def _array(a: np.ndarray, count: list) -> dict:
         data = a.astype(np.int64).ravel().tolist()
         dtype = "int64"
     elif a.dtype.kind == "f":
-        data = [_float(x) for x in a.astype(float).ravel().tolist()]
+        data = a.astype(float).ravel()
+        finite = bool(np.isfinite(data).all())   # (the common case: no item to spell out)
+        data = data.tolist() if finite else [_float(x) for x in data.tolist()]
         dtype = "float64"
     elif a.dtype.kind == "c":
         data = [[_float(x.real), _float(x.imag)] for x in a.astype(complex).ravel().tolist()]
@@ -163,6 +165,10 @@ def from_plain(data):
     raise PlainDataError(f"not plain data: {type(data).__name__}")
 
 
+#: the item types an array of each dtype holds when it has no nan or inf to spell out
+_PLAIN_ITEMS = {"float64": {int, float}, "int64": {int}, "bool": {bool}}
+
+
 def _array_from(data: dict) -> np.ndarray:
     if set(data) != {_ARRAY_KEY, "dtype", "shape"}:
         raise PlainDataError("malformed array")
@@ -173,6 +179,9 @@ def _array_from(data: dict) -> np.ndarray:
     if dtype == "complex128":
         values = [complex(from_plain(re), from_plain(im)) for re, im in items]
     elif dtype in ("float64", "int64", "bool"):
+        kinds = set(map(type, items))
+        if kinds <= _PLAIN_ITEMS[dtype]:   # nothing to rebuild item by item
+            return np.array(items, dtype=dtype).reshape(shape)
         values = [from_plain(x) for x in items]
     else:
         raise PlainDataError(f"unknown dtype {dtype!r}")

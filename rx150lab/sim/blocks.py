@@ -25,7 +25,7 @@ from ..world_state import BlockSnapshot
 if TYPE_CHECKING:
     from .physics import SimArm
 
-__all__ = ["Block", "Box", "box_of", "segment_hits_box", "point_in_box", "boxes_overlap",
+__all__ = ["Block", "Box", "box_of", "segment_hits_box", "point_in_box", "boxes_overlap", "box_gap",
            "footprints_overlap", "box_meets_column", "upright", "corners", "BLOCK_DENSITY_KG_M3"]
 
 #: density of a block (kg/m³), for the load it puts on the arm: a wooden cube (an estimate)
@@ -274,6 +274,24 @@ def boxes_overlap(p: Box, q: Box, tol: float = 0.0) -> bool:
         if abs(d[0] * w[0] + d[1] * w[1] + d[2] * w[2]) >= ra + rb:
             return False
     return True
+
+
+def box_gap(c1: Vec, axes1, half1, c2: Vec, axes2, half2) -> float:
+    """A lower bound on the distance (m) between two boxes, each a centre, three unit axes and
+    the half-extent along each: the widest gap between their shadows on one of the six face
+    normals (0 when every shadow overlaps).
+
+    >>> I = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    >>> round(box_gap((0.0, 0.0, 0.0), I, (1.0, 1.0, 1.0), (0.0, 0.0, 3.5), I, (1.0, 1.0, 1.0)), 6)
+    1.5
+    """
+    d = (c2[0] - c1[0], c2[1] - c1[1], c2[2] - c1[2])
+    gap = 0.0
+    for w in (*axes1, *axes2):
+        r1 = sum(h * abs(w[0] * a[0] + w[1] * a[1] + w[2] * a[2]) for h, a in zip(half1, axes1))
+        r2 = sum(h * abs(w[0] * a[0] + w[1] * a[1] + w[2] * a[2]) for h, a in zip(half2, axes2))
+        gap = max(gap, abs(d[0] * w[0] + d[1] * w[1] + d[2] * w[2]) - r1 - r2)
+    return gap
 
 
 def footprints_overlap(p: Box, q: Box, tol: float = 0.0) -> bool:

@@ -15,9 +15,11 @@ import math
 
 import numpy as np
 
+from ..body import point_segment_distance
 from .blocks import (
     Block,
     Box,
+    box_gap,
     box_meets_column,
     box_of,
     boxes_overlap,
@@ -149,6 +151,59 @@ class Grasping:
                 if segment_hits_box(p0, p1, box, CONTACT_TOL_M):
                     return f"block {b.name}", part
         return None
+
+    def block_clearance(self, arm: SimArm, pose) -> tuple[float, float] | None:
+        """(clearance, extent) of the arm at ``pose`` among the blocks: a lower bound on how
+        far (m) its parts are from every block, and a block it carries from the table, the
+        base column and the other blocks (each block in its bounding ball, the pads in
+        ``ArmBody.pad_sphere``); and how far (m) past fingers_link the carried block reaches (0
+        with none). None when no bound holds: a block gripped, carried by another arm, held
+        by two, or stacked on the one carried."""
+        if self._pending.get(id(arm)) is not None:
+            return None
+        if not self._blocks:
+            return math.inf, 0.0
+        body = arm.body
+        sh, el, wr, fl = pose.links
+        pads, reach = body.pad_sphere(pose)
+        pad_half = (0.5 * body.pad_length, pose.finger_m, body.pad_half_height)
+        held = self._held[id(arm)]
+        box = None
+        if held:
+            block = held[0]
+            if len(held) > 1 or block.holder is not arm or any(
+                    a is not arm and block.held_with(a) for a in self._arms):
+                return None
+            box = _held_box(pose, block)
+        out, extent = math.inf, 0.0
+        if box is not None:
+            cc, e = box[0], box[2]
+            cr = e * _SQRT3
+            extent = math.sqrt(_dist2(cc, fl)) + cr
+            if arm.table:
+                out = min(c[2] if arm.base_at_origin else _height(arm.base_frame, c)
+                          for c in corners(box))
+            if arm.base_column:
+                out = min(out, body.column_distance(cc) - cr)
+        for b in self._blocks.values():
+            if box is not None and b is held[0]:
+                continue
+            if b.carried_by() is not None:
+                return None
+            c, axes, e = self._box_in(arm, b)
+            r = e * _SQRT3 + CONTACT_TOL_M
+            d = min(point_segment_distance(c, sh, el), point_segment_distance(c, el, wr),
+                    point_segment_distance(c, wr, fl)) - r
+            near = math.sqrt(_dist2(c, pads)) - reach - r
+            if near < d:   # the pads nearest: their box against the block's is tighter
+                near = max(near, box_gap(pose.ee, pose.axes, pad_half, c, axes, (e, e, e))
+                           - CONTACT_TOL_M)
+            d = min(d, near)
+            if box is not None:
+                d = min(d, box_gap(box[0], box[1], (box[2],) * 3, c, axes, (e, e, e))
+                        - CONTACT_TOL_M)
+            out = min(out, d)
+        return max(out, 0.0), extent
 
     def _slip_up(self, arm: SimArm, pose, block: Block, depth: float) -> bool:
         """A held block pressed ``depth`` (m) into the table slips up between the pads (their

@@ -224,6 +224,15 @@ class ServoMotion:
                 p, v = max(lo, min(hi, p)), 0.0
         return p, v
 
+    def travel_ticks(self, t0: float, t1: float) -> float:
+        """How far (shaft ticks, both ways counted) its profile would take the shaft over
+        [t0, t1]: an upper bound on the step's motion, which hard stops and obstacles only
+        shorten."""
+        m = self._motion
+        if m is None or self._blocked or not self._mem[ADDR_TORQUE]:
+            return 0.0
+        return m.travel(t0, t1)
+
     def _candidate(self, t: float) -> tuple[float, float]:
         if self._motion is None or self._blocked or not self._mem[ADDR_TORQUE]:
             return self.shaft_ticks, 0.0

@@ -48,6 +48,11 @@ __all__ = ["SimArm", "table_collision", "SUBSTEP_S", "MAX_PAYLOAD_KG", "MAX_EVEN
 #: largest time step of the lazy update while something moves (collision checks happen per step)
 SUBSTEP_S = 0.005
 _MAX_SUBSTEPS = 2000
+#: the longest step the ideal servos take at once where nothing is near (s): the holding
+#: torque is recomputed once a step (``drive.COUPLING_S`` apart at most) and the overload
+#: time is as fine as one step
+FREE_STEP_S = 0.02
+_FREE_MARGIN_M = 1e-3
 #: a payload heavier than this is not something an RX150 could lift (its rated payload is 50 g)
 MAX_PAYLOAD_KG = 100.0
 #: the largest torque (N m) a hand's push puts on one joint
@@ -506,10 +511,17 @@ class SimArm:
         self._updating = True
         try:
             ideal = self._ideal
+            # until then no part can reach an obstacle: longer steps, no contact checks
+            free = self._free_until(t, now) if ideal else t
             while t < now:
                 if self._hand is not None or grip.active(t) or (
                         any(s.active(t) for s in self.servos[:-1]) if ideal else
                         not dyn.rest_valid(self._payload_kg + self._held_kg)):
+                    if t < free:
+                        t_next = min(free, t + FREE_STEP_S)
+                        self._substep(t, t_next, contacts=False)
+                        t = self._t = t_next
+                        continue
                     t_next = min(now, t + max(SUBSTEP_S, (now - t) / _MAX_SUBSTEPS))
                 else:
                     t_next = now
@@ -520,7 +532,49 @@ class SimArm:
             self._updating = False
         self._t = now  # and the last _substep brought every servo to now
 
-    def _substep(self, t_prev: float, t: float) -> None:
+    def _free_until(self, t: float, now: float) -> float:
+        """How far past ``t`` (up to ``now``) the ideal servos may move with no part able to
+        reach an obstacle: the profiles bound how far each joint turns
+        (``ServoMotion.travel_ticks``), the body how far a turn moves a part
+        (``ArmBody.joint_reach``), and the clearances how far a part may go. ``t`` when no
+        bound holds (the hand or the gripper moving, a callback obstacle, a block gripped or
+        carried by another arm) or the room is less than two steps' worth."""
+        if self._hand is not None or self._collision is not None or \
+                self.servos[-1].active(t) or now - t < 2 * SUBSTEP_S:
+            return t
+        servos, body, world = self.servos[:-1], self.body, self.world
+        if not any(s.active(t) for s in servos):
+            return t
+        pose = body.pose(self.joints_now(), self.finger_now())
+        clear, extent = math.inf, 0.0
+        if world is not None:
+            got = world.block_clearance(self, pose)
+            if got is None:
+                return t
+            clear, extent = got
+        if self._table:
+            clear = min(clear, body.table_clearance(
+                pose, None if self._base_identity else self._base_pose[2].tolist()))
+        if self._base_column:
+            clear = min(clear, body.column_clearance(pose))
+        clear -= _FREE_MARGIN_M
+        if clear <= 0.0:
+            return t
+        here, reach = body.joint_reach_at(pose, extent), body.joint_reach(extent)
+        end = now
+        for _ in range(3):   # all the way, else a shorter way in proportion to the room
+            turns = [s.travel_ticks(t, end) * RAD_PER_TICK for s in servos]
+            # each joint's turn moves a part by its distance now, grown by the joints past it
+            sweep, beyond = 0.0, 0.0
+            for k in range(len(turns) - 1, -1, -1):
+                sweep += turns[k] * (here[k] + beyond)
+                beyond += turns[k] * reach[k]
+            if sweep < clear:
+                return end if end - t >= 2 * SUBSTEP_S else t
+            end = t + (end - t) * clear / sweep * 0.9
+        return t
+
+    def _substep(self, t_prev: float, t: float, contacts: bool = True) -> None:
         servos, joints, grip = self.servos, self.servos[:-1], self.servos[-1]
         self._t_next = t
         dyn = self.dynamics
@@ -554,7 +608,9 @@ class SimArm:
                     cands[-1] = (grip.phys_of_joint(self.body.horn_angle(stop)), 0.0)
                     grip.stall(-grip.mount_sign)  # closing: pushing on the block
                     moved[-1] = abs(cands[-1][0] - grip.shaft_ticks) > 1e-12
-            if any(moved):
+            if not contacts:   # (``_free_until``: nothing within reach of this step)
+                self._colliding = False
+            elif any(moved):
                 self._check_contacts(cands, moved, hand)
             if not self._ideal and (hand is not None or any(s.stalled for s in joints)):
                 dyn.commit(t)

@@ -1,7 +1,8 @@
 """meshcat 0.3.2, wrapped so that none of its known bugs reaches a user.
 
 - ``import meshcat`` warns (pyzmq's deprecated ``zmq.eventloop.ioloop``), which breaks
-  ``python -W error``: imported here with that one warning silenced.
+  ``python -W error``: imported here, when a view first needs it, with that one warning
+  silenced.
 - Commands with float32 or integer numpy values are refused by its msgpack encoder: ``plain``
   turns every numpy value into Python floats and lists before packing.
 - Its server subprocess binds the web port on every interface, never reads its stdout/stderr
@@ -26,16 +27,32 @@ import weakref
 from pathlib import Path
 
 import numpy as np
-
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore", DeprecationWarning)
-    import meshcat  # noqa: F401  (the package: geometry, animation and the viewer's JS bundle)
-    import meshcat.animation as mc_animation
-    import meshcat.geometry as mc_geometry
-    import umsgpack
-    import zmq
+import umsgpack
+import zmq
 
 from ..platform_support import detached
+
+
+class _Later:
+    """A module imported on first use: meshcat's import (its server's tornado and more, a
+    quarter of a second) is paid by the first view drawn, not by every ``import rx150lab``."""
+
+    def __init__(self, name: str):
+        self._name, self._module = name, None
+
+    def __getattr__(self, attr: str):
+        if self._module is None:
+            import importlib
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DeprecationWarning)
+                self._module = importlib.import_module(self._name)
+        return getattr(self._module, attr)
+
+
+meshcat = _Later("meshcat")   # the package: geometry, animation and the viewer's JS bundle
+mc_animation = _Later("meshcat.animation")
+mc_geometry = _Later("meshcat.geometry")
 
 __all__ = ["ViewerError", "ViewerServerError", "plain", "pack", "pack_transform",
            "transform_command", "viewer_js", "ZmqLink",
