@@ -40,6 +40,12 @@ SLOW_CELL_FAIL_S = 3 * SLOW_CELL_S
 SLOW_CELLS: dict[str, str] = {
     "lab02-34": "it times seven IK methods on 100 targets and prints their median times: the "
                 "cost is what the cell measures (fewer targets would make it cheaper)",
+    "6acd26d8": "lab 04's 'Watch it': the student watches a pick and place off a stack in the "
+                "3-D view, at three times real time (5-6 s of wall time); the CPU is the "
+                "simulator moving the arm by its dynamics while they watch",
+    "7c4600f5": "lab 05's 'Watch it': the student watches two arms hand a block over in the 3-D "
+                "view, at five times real time (5 s of wall time); the CPU is the simulator "
+                "moving both arms by their dynamics while they watch",
 }
 #: cell id -> what would make it cheap: cells over SLOW_CELL_S whose wait teaches nothing, left
 #: as they are by this suite (the notebooks' owner makes them fast), so that the test names only
