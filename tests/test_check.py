@@ -24,6 +24,7 @@ from rx150lab.check import (
     summary_line,
 )
 from rx150lab.check import core as check_core
+from rx150lab.check.plain import from_plain, to_plain
 from rx150lab.kinematics import fk
 from rx150lab.model import RX150
 
@@ -120,6 +121,37 @@ def test_an_array_of_plain_items_is_read_as_item_by_item(dtype, items):
         assert np.array_equal(fast, slow, equal_nan=True)
     else:
         assert fast is slow
+
+
+@settings(max_examples=100, derandomize=True)
+@given(hnp.arrays(dtype=st.sampled_from([np.float64, np.int64, np.bool_, np.uint8, np.float32]),
+                  shape=hnp.array_shapes(min_dims=1, max_dims=3, min_side=1, max_side=40)))
+def test_what_the_grader_sends_in_base64_arrives_as_the_same_array(a):
+    """Large arrays the grader sends its sandbox travel as base64 and arrive as the same numbers
+    in the same dtypes as the JSON lists would give (a camera frame is one of them)."""
+    sent = json.loads(json.dumps(to_plain([a], binary=True)))
+    got, = from_plain(sent, binary=True)
+    listed, = from_plain(json.loads(json.dumps(to_plain([a]))))
+    assert got.dtype == listed.dtype and got.shape == listed.shape
+    assert np.array_equal(got, listed, equal_nan=True)
+    assert got.flags.writeable
+
+
+def test_base64_is_read_only_where_the_grader_sent_it():
+    """What a student's code sends back is never read as base64: not where the grader reads a
+    reply (from_plain without binary), and not malformed where it is allowed."""
+    sent = to_plain(np.arange(300.0), binary=True)
+    assert sent["encoding"] == "base64"
+    with pytest.raises(PlainDataError, match="base64 is not accepted"):
+        from_plain(sent)
+    with pytest.raises(PlainDataError):
+        loads(json.dumps(sent))
+    for bad in ({**sent, "dtype": "object"}, {**sent, "shape": [301]}, {**sent, "shape": [-300]},
+                {**sent, "__ndarray__": "!!" + sent["__ndarray__"][2:]},
+                {**sent, "encoding": "hex"}, {**sent, "extra": 1},
+                {**sent, "shape": [10**7, 10**7]}):
+        with pytest.raises(PlainDataError):
+            from_plain(bad, binary=True)
 
 
 def test_loads_refuses_nan_literals_and_code():

@@ -13,6 +13,7 @@ the student's process sends can run in the grader.
 
 from __future__ import annotations
 
+import base64
 import json
 import math
 from collections.abc import Mapping
@@ -39,13 +40,18 @@ def _float(x: float):
     return {_FLOAT_KEY: repr(x)}  # 'nan', 'inf', '-inf'
 
 
-def to_plain(value, _depth: int = 0, _count: list | None = None):
+def to_plain(value, _depth: int = 0, _count: list | None = None, *, binary: bool = False):
     """Turn a returned value into JSON-safe plain data (see the module docstring).
 
     Accepts None, bool, int, float, complex (as [re, im]), str, numpy scalars and arrays of
     numbers or booleans, sympy numbers and matrices without free symbols (as floats), and
     lists, tuples and dicts (string keys) of these. Anything else raises ``PlainDataError``
     naming its type.
+
+    ``binary=True`` writes large real or boolean arrays as their bytes in base64 (a camera
+    frame in a few milliseconds instead of a hundred): only for what the grader sends its
+    sandbox, which reads it with ``from_plain(..., binary=True)``; what a student's code sends
+    back is never read that way.
     """
     count = _count if _count is not None else [0]
     if _depth > _MAX_DEPTH:
@@ -67,12 +73,12 @@ def to_plain(value, _depth: int = 0, _count: list | None = None):
     if isinstance(value, (complex, np.complexfloating)):
         return [_float(value.real), _float(value.imag)]
     if isinstance(value, np.ndarray):
-        return _array(value, count)
+        return _array(value, count, binary)
     sympy_value = _from_sympy(value)
     if sympy_value is not None:
-        return to_plain(sympy_value, _depth + 1, count)
+        return to_plain(sympy_value, _depth + 1, count, binary=binary)
     if isinstance(value, (list, tuple)):
-        return [to_plain(v, _depth + 1, count) for v in value]
+        return [to_plain(v, _depth + 1, count, binary=binary) for v in value]
     if isinstance(value, Mapping):
         out = {}
         for k, v in value.items():
@@ -80,18 +86,22 @@ def to_plain(value, _depth: int = 0, _count: list | None = None):
                 raise PlainDataError(f"dict keys must be strings, got {type(k).__name__} {k!r}")
             if k in (_ARRAY_KEY, _FLOAT_KEY):
                 raise PlainDataError(f"the key {k!r} is reserved")
-            out[k] = to_plain(v, _depth + 1, count)
+            out[k] = to_plain(v, _depth + 1, count, binary=binary)
         return out
     raise PlainDataError(f"a {type(value).__module__}.{type(value).__qualname__} cannot be "
                          f"checked: return numbers, lists or numpy arrays")
 
 
-def _array(a: np.ndarray, count: list) -> dict:
+def _array(a: np.ndarray, count: list, binary: bool = False) -> dict:
     if a.size > MAX_ITEMS:
         raise PlainDataError(f"the array holds {a.size:,} numbers (the most is {MAX_ITEMS:,})")
     count[0] += a.size
     if a.dtype == object:
         a = _object_array(a)
+    if binary and a.size >= _BINARY_FROM and a.dtype.kind in "biuf":
+        dtype = _BINARY_DTYPES[a.dtype.kind]
+        data = base64.b64encode(np.ascontiguousarray(a, dtype=dtype).tobytes()).decode("ascii")
+        return {_ARRAY_KEY: data, "dtype": dtype, "shape": list(a.shape), "encoding": "base64"}
     if a.dtype.kind == "b":
         data = a.astype(bool).ravel().tolist()
         dtype = "bool"
@@ -143,14 +153,15 @@ def _from_sympy(value):
     raise PlainDataError(f"a sympy {type(value).__name__} cannot be checked")
 
 
-def from_plain(data):
+def from_plain(data, *, binary: bool = False):
     """Rebuild a value from plain data: arrays become numpy arrays, the rest stays as it is.
 
     Raises ``PlainDataError`` for data that ``to_plain`` could not have made (a wrong shape, an
-    unknown dtype), so nothing malformed reaches a check.
+    unknown dtype), so nothing malformed reaches a check. Arrays in base64 are read only with
+    ``binary=True`` (the sandbox reading what the grader sent).
     """
     if isinstance(data, list):
-        return [from_plain(v) for v in data]
+        return [from_plain(v, binary=binary) for v in data]
     if isinstance(data, dict):
         if _FLOAT_KEY in data:
             text = data[_FLOAT_KEY]
@@ -158,11 +169,38 @@ def from_plain(data):
                 raise PlainDataError(f"malformed float {data!r}")
             return float(text)
         if _ARRAY_KEY in data:
+            if "encoding" in data:
+                if not binary:
+                    raise PlainDataError("malformed array: base64 is not accepted here")
+                return _binary_array_from(data)
             return _array_from(data)
-        return {k: from_plain(v) for k, v in data.items()}
+        return {k: from_plain(v, binary=binary) for k, v in data.items()}
     if data is None or isinstance(data, (bool, int, float, str)):
         return data
     raise PlainDataError(f"not plain data: {type(data).__name__}")
+
+
+#: arrays this large or larger go as base64 where ``binary=True`` (a small one reads better)
+_BINARY_FROM = 256
+_BINARY_DTYPES = {"b": "bool", "i": "int64", "u": "int64", "f": "float64"}
+_ITEM_BYTES = {"bool": 1, "int64": 8, "float64": 8}
+
+
+def _binary_array_from(data: dict) -> np.ndarray:
+    if set(data) != {_ARRAY_KEY, "dtype", "shape", "encoding"} or data["encoding"] != "base64":
+        raise PlainDataError("malformed array")
+    shape, dtype, text = data["shape"], data["dtype"], data[_ARRAY_KEY]
+    if (not isinstance(shape, list) or not all(isinstance(n, int) and n >= 0 for n in shape)
+            or dtype not in _ITEM_BYTES or not isinstance(text, str)
+            or math.prod(shape) > MAX_ITEMS):
+        raise PlainDataError("malformed array")
+    try:
+        raw = base64.b64decode(text, validate=True)
+    except ValueError:
+        raise PlainDataError("malformed array: not base64") from None
+    if len(raw) != math.prod(shape) * _ITEM_BYTES[dtype]:
+        raise PlainDataError("malformed array: its shape does not match its data")
+    return np.frombuffer(raw, dtype=dtype).reshape(shape).copy()
 
 
 #: the item types an array of each dtype holds when it has no nan or inf to spell out

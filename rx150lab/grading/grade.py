@@ -360,7 +360,8 @@ def _call_checks(box: Sandbox, run: _Run, ws: _Workspace) -> str:
         rid = secrets.token_hex(8)
         args = [*ws.ports(check), *check.args]
         if not box.send({"op": "call", "id": rid, "function": check.function,
-                         "args": to_plain(args), "kwargs": to_plain(dict(check.kwargs)),
+                         "args": to_plain(args, binary=True),
+                         "kwargs": to_plain(dict(check.kwargs), binary=True),
                          "timeout": check.timeout_s}):
             run.fail(check, f"not run: the code had {box.exit_text()} before this check.")
             run.flag("crashed", f"the code {box.exit_text()}", check.name)

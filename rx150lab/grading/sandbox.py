@@ -511,8 +511,8 @@ def _answer(request: dict, namespace: dict, alarm: _Alarm, memory: int | None,
     else:
         limit = request.get("timeout")
         try:
-            args = from_plain(request.get("args", []))
-            kwargs = from_plain(request.get("kwargs", {}))
+            args = from_plain(request.get("args", []), binary=True)   # (the grader's)
+            kwargs = from_plain(request.get("kwargs", {}), binary=True)
             alarm.arm(limit)
             try:
                 value = fn(*args, **kwargs)
