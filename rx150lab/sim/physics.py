@@ -191,6 +191,7 @@ class SimArm:
         self.dynamics = ArmDynamics(servos[:-1], model)
         self._ideal = False
         self._gravity_cache: tuple | None = None
+        self._free_end = -math.inf   # (see _free_until)
         for s in servos[:-1]:
             s.dynamic = True
         for s in self.servos:  # the arm keeps its servos' time from now on
@@ -479,6 +480,7 @@ class SimArm:
         moved around it): whether the arm collides is checked afresh at its next step, and
         its joints start from there at rest."""
         self._colliding = None
+        self._free_end = -math.inf
         dyn = self.dynamics
         dyn.commit(self._t)
         for i, s in enumerate(self.servos[:-1]):
@@ -512,13 +514,14 @@ class SimArm:
         try:
             ideal = self._ideal
             # until then no part can reach an obstacle: longer steps, no contact checks
-            free = self._free_until(t, now) if ideal else t
+            # (note_position_jump, as when the world's blocks change, ends it)
+            self._free_end = self._free_until(t, now) if ideal else t
             while t < now:
                 if self._hand is not None or grip.active(t) or (
                         any(s.active(t) for s in self.servos[:-1]) if ideal else
                         not dyn.rest_valid(self._payload_kg + self._held_kg)):
-                    if t < free:
-                        t_next = min(free, t + FREE_STEP_S)
+                    if t < self._free_end and self._hand is None and not grip.active(t):
+                        t_next = min(self._free_end, t + FREE_STEP_S)
                         self._substep(t, t_next, contacts=False)
                         t = self._t = t_next
                         continue
