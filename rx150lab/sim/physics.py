@@ -537,11 +537,8 @@ class SimArm:
 
     def _free_until(self, t: float, now: float) -> float:
         """How far past ``t`` (up to ``now``) the ideal servos may move with no part able to
-        reach an obstacle: the profiles bound how far each joint turns
-        (``ServoMotion.travel_ticks``), the body how far a turn moves a part
-        (``ArmBody.joint_reach``), and the clearances how far a part may go. ``t`` when no
-        bound holds (the hand or the gripper moving, a callback obstacle, a block gripped or
-        carried by another arm) or the room is less than two steps' worth."""
+        reach an obstacle (docs/architecture.md, "Long steps where nothing is near"); ``t``
+        when no bound holds or the room is less than two steps' worth."""
         if self._hand is not None or self._collision is not None or \
                 self.servos[-1].active(t) or now - t < 2 * SUBSTEP_S:
             return t
