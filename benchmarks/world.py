@@ -162,9 +162,9 @@ class Driver:
         self.wait(1.0)
 
 
-def pick_and_place(world: World, poll_s: float = 0.01) -> np.ndarray:
+def pick_and_place(world: World, poll_s: float = 0.01, moving_time: float = 0.5) -> np.ndarray:
     world.add_block("red", (0.22, 0.0), size=0.04)
-    d = Driver(world, poll_s=poll_s)
+    d = Driver(world, moving_time, poll_s)
     z = 0.0306
     d.grip(250)
     for x, y, h in ((0.22, 0.0, z + 0.05), (0.22, 0.0, z)):
@@ -185,10 +185,11 @@ def timed_pick_and_place(speed: float) -> tuple[float, float, np.ndarray]:
     return time.perf_counter() - t0, world.clock.now() - s0, pose
 
 
-def free_step_run(long_steps: bool) -> tuple[float, int, np.ndarray]:
-    """(CPU s, physics steps, final block pose) of the pick and place on ideal servos (as the
-    task checks run them), polled every 0.1 s of simulated time (as the Arm polls where waits
-    are free): with long steps where nothing is near, or every step 5 ms (as before them)."""
+def free_step_run(long_steps: bool, moving_time: float) -> tuple[float, int, np.ndarray]:
+    """(CPU s, physics steps, final block pose) of the pick and place with moves of
+    ``moving_time`` on ideal servos (as the task checks run them), polled every 0.1 s of
+    simulated time (as the Arm polls where waits are free): with long steps where nothing is
+    near, or every step 5 ms (as before them)."""
     free, steps = physics.SimArm._free_until, [0]
     original = physics.SimArm._substep
 
@@ -201,7 +202,7 @@ def free_step_run(long_steps: bool) -> tuple[float, int, np.ndarray]:
     physics.SimArm._substep = counted
     try:
         t0 = time.process_time()
-        pose = pick_and_place(World(clock=ManualClock(), ideal_servos=True), poll_s=0.1)
+        pose = pick_and_place(World(clock=ManualClock(), ideal_servos=True), 0.1, moving_time)
         return time.process_time() - t0, steps[0], pose
     finally:
         physics.SimArm._free_until, physics.SimArm._substep = free, original
@@ -242,28 +243,35 @@ def main(argv=None) -> int:
     runs = {s: [timed_pick_and_place(s) for _ in range(1 if s == 1.0 or args.quick else 3)]
             for s in speeds}
     ref = pick_and_place(World(clock=ManualClock()))
-    free = {True: [], False: []}
-    for _ in range(repeat * 2):
-        for long_steps in (False, True):   # in turn, so both see the same machine
-            free[long_steps].append(free_step_run(long_steps))
-    ratio = statistics.median(a[0] / b[0] for a, b in zip(free[True], free[False], strict=True))
-    moved = max(float(np.linalg.norm(a[2][:3, 3] - b[2][:3, 3]))
-                for a, b in zip(free[True], free[False], strict=True))
+    rows = []
+    for moving_time in (0.5, 1.5):
+        free = {True: [], False: []}
+        for _ in range(repeat * 2):
+            for long_steps in (False, True):   # in turn, so both see the same machine
+                free[long_steps].append(free_step_run(long_steps, moving_time))
+        ratio = statistics.median(a[0] / b[0]
+                                  for a, b in zip(free[True], free[False], strict=True))
+        moved = max(float(np.linalg.norm(a[2][:3, 3] - b[2][:3, 3]))
+                    for a, b in zip(free[True], free[False], strict=True))
+        rows += [
+            f"| {moving_time:g} s | 5 ms each | "
+            f"{_report.fmt_time(statistics.median(r[0] for r in free[False]))} | "
+            f"{free[False][0][1]} | 1.00 | - |",
+            f"| {moving_time:g} s | long where nothing is near | "
+            f"{_report.fmt_time(statistics.median(r[0] for r in free[True]))} | "
+            f"{free[True][0][1]} | {ratio:.2f} | {moved * 1000:.2f} mm |"]
     lines += [
         "",
         "The same pick and place on ideal servos (`World(ideal_servos=True)`, as the task checks "
-        "run) polled every 0.1 s of simulated time (as the Arm polls where waits are free): "
-        "with long steps (up to `FREE_STEP_S`, 20 ms, no contact checks) while no part can reach "
-        "an obstacle, against every step 5 ms and checked (as before them); in turn in each "
-        "round, median CPU.",
+        "run) polled every 0.1 s of simulated time (as the Arm polls where waits are free), its "
+        "moves 0.5 s and 1.5 s long (the labs' masters move in 1-2 s): with long steps (up to "
+        "`FREE_STEP_S`, 20 ms, no contact checks) while no part can reach an obstacle, against "
+        "every step 5 ms and checked (as before them); in turn in each round, median CPU.",
         "",
-        "| physics steps | CPU per pick and place | physics steps taken | ratio | block moved |",
-        "|---|---|---|---|---|",
-        f"| 5 ms each | {_report.fmt_time(statistics.median(r[0] for r in free[False]))} | "
-        f"{free[False][0][1]} | 1.00 | - |",
-        f"| long where nothing is near | "
-        f"{_report.fmt_time(statistics.median(r[0] for r in free[True]))} | "
-        f"{free[True][0][1]} | {ratio:.2f} | {moved * 1000:.2f} mm |",
+        "| moves | physics steps | CPU per pick and place | physics steps taken | ratio | "
+        "block moved |",
+        "|---|---|---|---|---|---|",
+        *rows,
     ]
     lines += [
         "",

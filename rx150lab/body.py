@@ -135,14 +135,12 @@ class ArmBody:
         self.finger_min, self.finger_max = g.finger_min, g.finger_max
         self._r, self._L = g.horn_radius, g.arm_length
         #: how far a pad corner can be from fingers_link (m)
-        self.pad_reach = self.pad_length + self.finger_max + self.pad_half_height
+        self.pad_reach = math.hypot(self.pad_length, self.finger_max, self.pad_half_height)
         home = self.pose(np.zeros(model.n_joints), self.finger_max)
         sh, el, wr, fl = (np.array(p) for p in home.links)
         upper, fore, grip = (float(np.linalg.norm(b - a)) for a, b in
                              ((sh, el), (el, wr), (wr, fl)))
         self._chain = (upper, fore, grip)
-        #: how far (m) a pad corner can be from fingers_link
-        self.pad_extent = math.hypot(self.pad_length, self.finger_max, self.pad_half_height)
 
     def finger_m(self, horn_angle: float) -> float:
         """Finger distance from the centre (m) at a gripper horn angle (rad): the model's
@@ -248,16 +246,16 @@ class ArmBody:
         return None
 
 
-    def joint_reach(self, extent: float | None = None) -> tuple[float, ...]:
+    def joint_reach(self, extent: float = 0.0) -> tuple[float, ...]:
         """How far (m) any part can be from each arm joint's axis, whatever the joints do, with
-        the parts past fingers_link within ``extent`` of it (default the pads'; more with a
-        block in the gripper): a turn of dq about joint i moves no part further than
-        ``joint_reach()[i] * |dq|``.
+        the parts past fingers_link within ``max(extent, pad_reach)`` of it (a block in the
+        gripper may reach further than the pads): a turn of dq about joint i moves no part
+        further than ``joint_reach()[i] * |dq|``.
 
         >>> [round(r, 3) for r in arm_body().joint_reach()]
         [0.507, 0.507, 0.349, 0.199, 0.068]
         """
-        e = self.pad_extent if extent is None else max(extent, self.pad_extent)
+        e = max(extent, self.pad_reach)
         upper, fore, grip = self._chain
         return (upper + fore + grip + e,) * 2 + (fore + grip + e, grip + e, e)
 
@@ -273,7 +271,7 @@ class ArmBody:
         for o, parts in ((sh, (el, wr)), (el, (wr,)), (wr, ())):
             out.append(max(max(math.dist(o, p) for p in (*parts, *corners)),
                            math.dist(o, fl) + extent))
-        out.append(max(self.pad_extent, extent))
+        out.append(max(self.pad_reach, extent))
         return out
 
     def column_distance(self, p) -> float:

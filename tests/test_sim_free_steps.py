@@ -98,7 +98,7 @@ def test_a_pose_the_block_clearance_calls_clear_touches_no_block(u, bx, by, yaw,
         assert world.block_contact(arm, pose) is None
 
 
-def _spy(monkeypatch, world, steps: list, free_ends_clear: list):
+def _spy(monkeypatch, steps: list, free_ends_clear: list):
     """Record every step that moved the arm (its length, and whether it was a long one), and
     whether a long one ended with the arm touching anything."""
     original = physics.SimArm._substep
@@ -124,7 +124,7 @@ def _push_into(free: bool, monkeypatch, block: bool):
         world = World(clock=ManualClock(), ideal_servos=True)
         if block:
             world.add_block("red", (0.22, 0.0), size=0.04)
-        _spy(m, world, steps, clear)
+        _spy(m, steps, clear)
         rig = Rig(world, step=0.1, moving_time=2.0, accel_time=0.5)
         rig.close()
         rig.goto((0.22, 0.0, 0.15))
@@ -156,7 +156,7 @@ def test_a_pick_and_place_takes_long_steps_only_where_nothing_is_near(monkeypatc
     world = World(clock=ManualClock(), ideal_servos=True)
     world.add_block("red", (0.22, 0.0), size=0.04)
     steps, clear = [], []
-    _spy(monkeypatch, world, steps, clear)
+    _spy(monkeypatch, steps, clear)
     rig = Rig(world, step=0.1)
     z = grasp_height(0.04)
     rig.pick((0.22, 0.0, z))

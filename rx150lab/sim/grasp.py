@@ -196,7 +196,7 @@ class Grasping:
                     point_segment_distance(c, wr, fl)) - r
             near = math.sqrt(_dist2(c, pads)) - reach - r
             if near < d:   # the pads nearest: their box against the block's is tighter
-                near = max(near, box_gap(pose.ee, pose.axes, pad_half, c, axes, (e, e, e))
+                near = max(near, box_gap(pads, pose.axes, pad_half, c, axes, (e, e, e))
                            - CONTACT_TOL_M)
             d = min(d, near)
             if box is not None:

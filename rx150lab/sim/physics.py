@@ -520,7 +520,7 @@ class SimArm:
                 if self._hand is not None or grip.active(t) or (
                         any(s.active(t) for s in self.servos[:-1]) if ideal else
                         not dyn.rest_valid(self._payload_kg + self._held_kg)):
-                    if t < self._free_end and self._hand is None and not grip.active(t):
+                    if t < self._free_end and not grip.active(t):   # (a hand: none)
                         t_next = min(self._free_end, t + FREE_STEP_S)
                         self._substep(t, t_next, contacts=False)
                         t = self._t = t_next
