@@ -168,3 +168,36 @@ def test_a_pick_and_place_takes_long_steps_only_where_nothing_is_near(monkeypatc
     assert seen["table_contacts"] == 0
     assert clear and all(clear)           # long steps were taken, and none ended touching
     assert any(c for _, c in steps)       # and 5 ms ones near the block and the table
+
+
+def test_reads_a_nanosecond_apart_cost_no_step(monkeypatch):
+    """The grader's clock, held for one request, ticks 1 ns a reading: reads that close
+    together while the arm moves take no physics step of their own, and the move ends where it
+    would have."""
+    calls = []
+    original = physics.SimArm._substep
+
+    def counted(self, a, b, contacts=True):
+        calls.append(b - a)
+        original(self, a, b, contacts)
+
+    monkeypatch.setattr(physics.SimArm, "_substep", counted)
+
+    def run(reads_between: int):
+        calls.clear()
+        world = World(clock=ManualClock(), ideal_servos=True)
+        rig = Rig(world, step=0.01)
+        rig.bus.write_positions(rig.joints, [0.6, -0.3, 0.4, 0.2, 0.5])
+        seen = []
+        for _ in range(60):
+            world.clock.advance(0.01)
+            for _ in range(reads_between):
+                world.clock.advance(1e-9)
+                seen.append(rig.bus.read_positions(rig.joints))
+        return np.array(rig.bus.read_positions(rig.joints)), len(calls), seen
+
+    q_plain, n_plain, _ = run(0)
+    q_ns, n_ns, seen = run(5)
+    assert n_ns <= n_plain + 2            # 300 reads, and no step of their own
+    assert np.abs(q_ns - q_plain).max() < 1e-6
+    assert np.ptp(np.array(seen)[:, 0]) > 0.3   # (the arm did move while it was read)

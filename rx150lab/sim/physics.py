@@ -48,9 +48,10 @@ __all__ = ["SimArm", "table_collision", "SUBSTEP_S", "MAX_PAYLOAD_KG", "MAX_EVEN
 #: largest time step of the lazy update while something moves (collision checks happen per step)
 SUBSTEP_S = 0.005
 _MAX_SUBSTEPS = 2000
-#: the longest step the ideal servos take at once where nothing is near (s): the holding
-#: torque is recomputed once a step (``drive.COUPLING_S`` apart at most) and the overload
-#: time is as fine as one step
+#: a shorter step (s) is left to the next: no register tells it (a clock held for a reply
+#: ticks 1 ns a reading)
+MIN_STEP_S = 1e-6
+#: the longest step where nothing is near (s; ``_free_until``)
 FREE_STEP_S = 0.02
 _FREE_MARGIN_M = 1e-3
 #: a payload heavier than this is not something an RX150 could lift (its rated payload is 50 g)
@@ -507,7 +508,7 @@ class SimArm:
 
     def _update(self, now: float) -> None:
         t = self._t
-        if now <= t or self._updating:
+        if now - t < MIN_STEP_S or self._updating:
             return
         grip, dyn = self.servos[-1], self.dynamics
         self._updating = True
