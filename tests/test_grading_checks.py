@@ -311,6 +311,13 @@ def test_a_world_on_the_submissions_time_moves_with_its_sleeps_not_with_a_stalle
     assert first - t0 == pytest.approx(2.06) and second > first
     clock.release()
     assert clock.now() - t0 == pytest.approx(2.08)
+    for _ in range(3):              # packets 0.5 ms apart: too little to step the arm for
+        real[0] += 0.0005
+        assert clock.now() - t0 == pytest.approx(2.08)
+    real[0] += 0.0005               # ... until it adds up to a step: nothing is lost
+    assert clock.now() - t0 == pytest.approx(2.082)
+    sandbox.sleep(0.0001)           # a sleep counts at once, however short
+    assert clock.now() - t0 == pytest.approx(2.0821)
     real_time = ClockFile(str(tmp_path / "real"))   # a REAL_TIME suite: every second counts
     clock = real_time.clock()
     t0 = clock.now()

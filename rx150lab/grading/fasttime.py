@@ -52,7 +52,7 @@ import threading
 import time
 
 __all__ = ["ClockFile", "SubmissionClock", "SubmissionTime", "install", "SYNC_TIMEOUT_S",
-           "READ_WAIT_S", "MAX_STEP_S"]
+           "READ_WAIT_S", "MAX_STEP_S", "REAL_STEP_S"]
 
 # the offset twice (a reader that sees two different copies caught a write half-way), the
 # bytes written by the sandbox, the bytes handled by the grader's simulators, the bytes of
@@ -67,6 +67,9 @@ SYNC_TIMEOUT_S = 1.0
 #: packets), however long the machine kept the submission or the grader waiting: one physics
 #: step, so that a follower loop of a few packets a cycle keeps its rate on a loaded machine
 MAX_STEP_S = 0.005
+#: the real clock moves such a world on in steps of at least this much (s): packets come a few
+#: hundred microseconds apart, and each would otherwise cost the arm a physics step
+REAL_STEP_S = 0.002
 #: the longest a read of a serial port that found nothing waits for a byte before it returns
 #: (the SDK asks again; real time, and the read returns as soon as a byte arrives), s
 READ_WAIT_S = 0.002
@@ -147,8 +150,9 @@ class SubmissionClock:
     time), the real clock moves the world at most that far between two readings: a machine
     too loaded to schedule the submission, or the grader, for a while must not let a simulated
     hand run ahead of a follower that was never given the chance to follow (the notebook's own
-    world, on a ManualClock, does not move at all then). The submission's sleeps always count
-    in full."""
+    world, on a ManualClock, does not move at all then), and at least ``REAL_STEP_S`` at a
+    time (the world lags the submission's clock by less than that). The submission's sleeps
+    always count in full, at once."""
 
     def __init__(self, source: ClockFile):
         self._source = source
@@ -184,9 +188,15 @@ class SubmissionClock:
         cap = self._source.max_step_s
         if self._real is None or cap is None:
             t = real + offset
+            self._real = real
         else:
-            t = self._last + min(real - self._real, cap) + (offset - self._offset)
-        self._real, self._offset = real, offset
+            ran = real - self._real
+            if ran < REAL_STEP_S:   # counted at a later reading: none of it is lost
+                ran = 0.0
+            else:
+                self._real = real
+            t = self._last + min(ran, cap) + (offset - self._offset)
+        self._offset = offset
         self._last = max(self._last, t)
         return self._last
 
