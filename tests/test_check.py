@@ -288,6 +288,35 @@ def test_checks_run_against_the_model_they_claim():
     assert RX150.n_joints == 5
 
 
+
+def _shown_in_full(v) -> str:
+    """The message's text for an argument, made from the whole of it."""
+    def rounded(x):
+        if isinstance(x, float):
+            return float(f"{x:.6g}")
+        return [rounded(y) for y in x] if isinstance(x, (list, tuple)) else x
+    text = repr(rounded(v.tolist() if hasattr(v, "tolist") else v))
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.one_of(
+    hnp.arrays(hnp.integer_dtypes() | hnp.floating_dtypes() | hnp.boolean_dtypes(),
+               hnp.array_shapes(min_dims=0, max_dims=3, max_side=40)),
+    st.recursive(st.floats() | st.integers() | st.text(max_size=3),
+                 lambda c: st.lists(c, max_size=40) | st.tuples(c, c), max_leaves=120)))
+def test_a_message_shows_an_argument_as_its_whole_text_would_begin(v):
+    # only what 60 characters can show is turned into text (a camera frame is a million numbers)
+    c = Check("n", "f", args=(v,), verify=close(0.0))   # (its arguments as the check holds them)
+    assert check_core.describe_call(c) == f"f({_shown_in_full(c.args[0])})"
+
+
+def test_a_camera_frame_in_a_message_is_its_first_pixels():
+    frame = np.arange(480 * 640 * 3).reshape(480, 640, 3) % 251
+    text = check_core.describe_call(Check("n", "find", args=(frame,), verify=close(0.0)))
+    assert text == f"find({_shown_in_full(frame)})" == \
+        "find([[[0, 1, 2], [3, 4, 5], [6, 7, 8], [9, 10, 11], [12, 13, ...)"
+
 # --- what the docs quote about the checks is what the checks are -------------------------------
 
 def test_the_quoted_check_line_is_lab01s_real_count():

@@ -182,8 +182,22 @@ def _rounded(v):   # 1.5708, not 1.5707963267948966: messages are read, not pars
     return v
 
 
+#: the items kept at each level of an argument shown in a message: a repr of that many is over
+#: 60 characters, so the shown text is the same as the whole argument's (a camera frame's
+#: million numbers are never turned into text to show 57 characters of them)
+_HEAD = 24
+
+
+def _head(v):
+    if isinstance(v, (list, tuple)):
+        return [_head(x) for x in v[:_HEAD]]
+    return v
+
+
 def _short(v) -> str:
-    text = repr(_rounded(v.tolist() if hasattr(v, "tolist") else v))
+    if hasattr(v, "tolist"):
+        v = (v[(slice(0, _HEAD),) * v.ndim] if getattr(v, "ndim", 0) else v).tolist()
+    text = repr(_rounded(_head(v)))
     return text if len(text) <= 60 else text[:57] + "..."
 
 
