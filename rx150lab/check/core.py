@@ -196,7 +196,11 @@ def _head(v):
 
 def _short(v) -> str:
     if hasattr(v, "tolist"):
-        v = (v[(slice(0, _HEAD),) * v.ndim] if getattr(v, "ndim", 0) else v).tolist()
+        try:   # an array: its first items along every axis
+            v = v[(slice(0, _HEAD),) * v.ndim] if v.ndim else v
+        except (AttributeError, TypeError, IndexError, ValueError, NotImplementedError):
+            pass   # something else with a tolist: all of it, as before
+        v = v.tolist()
     text = repr(_rounded(_head(v)))
     return text if len(text) <= 60 else text[:57] + "..."
 
