@@ -272,16 +272,18 @@ def test_demo_cells_are_left_out_only_when_nothing_needs_them(cells, left_out):
 
 
 @pytest.mark.parametrize("lab, words", [
+    ("02", ('("your ik_dls, warm start", ik_dls',)),
     ("04", ("sample_gripper(arm, 1.5)", "done = pick_and_place(arm, arm.world", "show = Arm(")),
     ("05", ('rx150lab_cli(["set-id"', "stats = follower.follow(", "if runs:")),
 ])
-def test_the_demonstrations_of_labs_04_and_05_are_left_out_but_no_exercise(lab, words):
+def test_the_demonstrations_of_labs_02_04_and_05_are_left_out_but_no_exercise(lab, words):
     from rx150lab.grading import load_suite
     from rx150lab.grading.notebook import code_cells
 
     root = Path(__file__).resolve().parents[1]
     suite = load_suite(lab, root / "grading")
-    name = {"04": "04_pick_and_place.ipynb", "05": "05_two_arms.ipynb"}[lab]
+    name = {"02": "02_inverse_kinematics.ipynb", "04": "04_pick_and_place.ipynb",
+            "05": "05_two_arms.ipynb"}[lab]
     for folder in ("solutions", "labs"):
         cells = code_cells((root / folder / name).read_bytes())
         left_out = demo_cells(cells, suite.demo_cells)

@@ -184,3 +184,8 @@ LIMITS = [
 ]
 
 CHECKS = [*TWO_LINK, *RX150_IK, *NUMERIC, *SINGULAR, *LIMITS]
+
+#: the cell that times every IK method on 100 targets (about 2.4 s) only prints the table: the
+#: grader leaves it out (its hidden checks call the same functions; a cell that defines or feeds
+#: a function always runs)
+DEMO_CELLS = [r"\(\"your ik_dls, warm start\", ik_dls"]
