@@ -329,13 +329,17 @@ def test_a_port_that_vanishes_mid_scan_is_one_error_line(pty_sim):
     assert "Traceback" not in err and err.count("\n") == 1, err
     assert err.startswith("error: ") and path in err
     # and the port that is gone now is a missing port, not a hang or a traceback (unless the
-    # kernel has already given its number to a pty another test opened meanwhile)
+    # kernel has given its number to a pty another test opened meanwhile, before or while
+    # this runs: the simulator that served it is dead, so an answer is that other pty's)
+    proc.wait(timeout=30)
     if os.path.exists(path):
         return
     again = subprocess.run([str(SCRIPT), "info", "--port", path, "1"], capture_output=True,
                            text=True, env=ENV, timeout=60)
-    assert again.returncode == 1 and again.stderr.startswith("error: ")
     assert "Traceback" not in again.stderr
+    if again.returncode == 0:
+        return
+    assert again.returncode == 1 and again.stderr.startswith("error: ")
 
 
 # -- in-process: the handlers themselves -------------------------------------------------------
