@@ -245,7 +245,6 @@ class ArmBody:
                     return name
         return None
 
-
     def joint_reach(self, extent: float = 0.0) -> tuple[float, ...]:
         """How far (m) any part can be from each arm joint's axis, whatever the joints do, with
         the parts past fingers_link within ``max(extent, pad_reach)`` of it (a block in the
@@ -335,6 +334,7 @@ def point_segment_distance(p, a, b) -> float:
     dd = sum(x * x for x in d)
     t = 0.0 if dd == 0.0 else max(0.0, min(1.0, sum(x * y for x, y in zip(w, d)) / dd))
     return math.sqrt(sum((wk - t * dk) ** 2 for wk, dk in zip(w, d)))
+
 
 _BODIES: dict[int, ArmBody] = {}
 

@@ -174,23 +174,18 @@ class CheckTimeout(Exception):
     """A student's function ran longer than its check allows."""
 
 
-def _rounded(v):   # 1.5708, not 1.5707963267948966: messages are read, not parsed
-    if isinstance(v, float):
-        return float(f"{v:.6g}")
-    if isinstance(v, (list, tuple)):
-        return [_rounded(x) for x in v]
-    return v
-
-
 #: the items kept at each level of an argument shown in a message: a repr of that many is over
 #: 60 characters, so the shown text is the same as the whole argument's (a camera frame's
 #: million numbers are never turned into text to show 57 characters of them)
 _HEAD = 24
 
 
-def _head(v):
+def _rounded(v):   # 1.5708, not 1.5707963267948966: messages are read, not parsed
+    """``v``'s first ``_HEAD`` items at every level, floats to 6 significant digits."""
+    if isinstance(v, float):
+        return float(f"{v:.6g}")
     if isinstance(v, (list, tuple)):
-        return [_head(x) for x in v[:_HEAD]]
+        return [_rounded(x) for x in v[:_HEAD]]
     return v
 
 
@@ -201,7 +196,7 @@ def _short(v) -> str:
         except (AttributeError, TypeError, IndexError, ValueError, NotImplementedError):
             pass   # something else with a tolist: all of it, as before
         v = v.tolist()
-    text = repr(_rounded(_head(v)))
+    text = repr(_rounded(v))
     return text if len(text) <= 60 else text[:57] + "..."
 
 

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..body import point_segment_distance
 from ..world_state import BlockSnapshot
 
 if TYPE_CHECKING:
@@ -359,15 +360,7 @@ def _distance_to_hull(points: list[tuple[float, float]]) -> float:
     origin = (0.0, 0.0)
     if len(hull) >= 3 and all(cross(a, b, origin) >= 0.0 for a, b in edges):
         return 0.0
-    return min(_distance_to_segment(a, b) for a, b in edges)
-
-
-def _distance_to_segment(a: tuple[float, float], b: tuple[float, float]) -> float:
-    """The distance from the origin to the plane segment a-b."""
-    dx, dy = b[0] - a[0], b[1] - a[1]
-    n = dx * dx + dy * dy
-    t = 0.0 if n == 0.0 else min(max(-(a[0] * dx + a[1] * dy) / n, 0.0), 1.0)
-    return math.hypot(a[0] + t * dx, a[1] + t * dy)
+    return min(point_segment_distance(origin, a, b) for a, b in edges)
 
 
 def upright(pose: np.ndarray) -> np.ndarray:
